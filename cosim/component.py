@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -30,7 +30,7 @@ from .errors import ConfigurationError, LifecycleError, StepFailed
 from .variables import Causality, ModelDescription, Variability, Variable
 
 
-class State(str, Enum):
+class State(StrEnum):
     """Where a component stands in the FMI life cycle."""
 
     INSTANTIATED = "instantiated"
@@ -243,6 +243,16 @@ class Component:
         if not ok.all():
             self._refuse_set(idx[~ok][0])
         self._values[idx] = values
+
+    def _set_connected_inputs(self, refs: np.ndarray, values: np.ndarray) -> None:
+        """Fast path for the master: ``refs`` are inputs it has already validated."""
+        self._values[refs] = values
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        # A subclass that routes set_real elsewhere (an FMU) must get connected inputs there too.
+        if "set_real" in cls.__dict__ and "_set_connected_inputs" not in cls.__dict__:
+            cls._set_connected_inputs = cls.__dict__["set_real"]
 
     def _refuse_set(self, ref: int) -> None:
         var = self.model_description.by_reference(int(ref))

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 
 from .errors import ConfigurationError
 
 
-class Causality(str, Enum):
+class Causality(StrEnum):
     """How a variable is visible from outside (FMI ``causality``)."""
 
     PARAMETER = "parameter"
@@ -20,7 +20,7 @@ class Causality(str, Enum):
     INDEPENDENT = "independent"
 
 
-class Variability(str, Enum):
+class Variability(StrEnum):
     """When a variable may change its value (FMI ``variability``)."""
 
     CONSTANT = "constant"
