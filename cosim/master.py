@@ -327,6 +327,10 @@ class Master:
         """Number of base steps taken since initialize()."""
         return self._k
 
+    def variable(self, full_name: str):
+        """The :class:`cosim.Variable` called ``"component.variable"`` (clear error if none)."""
+        return self._variable(full_name, "variable")[1]
+
     def get(self, full_name: str) -> float:
         """Value of ``"component.variable"``."""
         comp, var = self._variable(full_name, "variable")

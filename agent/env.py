@@ -1,0 +1,250 @@
+"""A gymnasium environment over a co-simulation Master: the slope-trotting task.
+
+The agent acts once per agent period (1 s of simulated time by default): its 8 actions
+in [-1, 1] become the ellipse centres of the four toes, held while the master steps the
+1 kHz controller and the plant. Observation, reward and termination follow the paper
+(section III.A) and its reference implementation.
+
+This module imports :mod:`cosim` only: the plant and controller arrive through a
+scenario file or a factory returning a ready :class:`cosim.Master`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from cosim import ConfigurationError, Master, StepFailed, load_scenario
+
+#: Paper toe numbering 1..4 = RH, RF, LF, LH (diagonal pairs RH+LF and RF+LH).
+TOE_ORDER = ("RH", "RF", "LF", "LH")
+OBSERVED = ("roll", "pitch", "yaw", "wx", "wy", "wz")
+
+#: The 10 deg up-ramp task, shipped with the project.
+DEFAULT_SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "ramp_up_10.toml"
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Settings of the slope-trotting task (reference implementation's defaults).
+
+    Parameters
+    ----------
+    ramp_angle_deg : float
+        Slope of the ramp, deg (positive up); enters the reward and the pitch limit.
+    agent_period : float
+        Simulated time each action is held, s.
+    time_limit : float
+        Episode time limit, s; reaching it *truncates* the episode.
+    goal_distance : float
+        Distance along the slope that ends the episode as a success, m.
+    max_roll, max_pitch, max_yaw : float
+        Termination limits, rad; the pitch limit is ``max_pitch + |ramp angle|``.
+    max_lateral : float
+        Termination limit on the lateral offset |y - y0|, m.
+    w_forward, w_drift : float
+        Reward weights of paper eq. 2.
+    xc_range, yc_range : tuple of float
+        Ellipse-centre ranges (m) that actions -1 .. 1 map to, linearly.
+    plant, controller : str
+        Component names in the master.
+    """
+
+    ramp_angle_deg: float = 10.0
+    agent_period: float = 1.0
+    time_limit: float = 30.0
+    goal_distance: float = 3.2
+    max_roll: float = 0.3
+    max_pitch: float = 0.3
+    max_yaw: float = 0.2
+    max_lateral: float = 0.2
+    w_forward: float = 1.0
+    w_drift: float = 2.0
+    xc_range: tuple[float, float] = (-0.1, 0.1)
+    yc_range: tuple[float, float] = (-0.55, -0.50)
+    plant: str = "plant"
+    controller: str = "controller"
+    extra_info: tuple[str, ...] = field(default=("body.z",))
+
+    def __post_init__(self) -> None:
+        for name in ("agent_period", "time_limit", "goal_distance", "max_roll", "max_pitch",
+                     "max_yaw", "max_lateral"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+                raise ConfigurationError(f"EnvConfig.{name} must be a number > 0, got {value!r}")
+        for name in ("xc_range", "yc_range"):
+            lo, hi = getattr(self, name)
+            if not lo < hi:
+                raise ConfigurationError(f"EnvConfig.{name} must be (low, high) with low < high")
+
+
+class LaelapsEnv(gym.Env):
+    """Trot Laelaps II along a slope; learn the toe-ellipse centres.
+
+    Parameters
+    ----------
+    scenario : str or Path, optional
+        Scenario file building the master (default: the 10 deg up-ramp task).
+    master_factory : callable, optional
+        Returns a ready (not yet initialised) :class:`cosim.Master`; overrides ``scenario``.
+    config : EnvConfig, optional
+        Task settings; keyword arguments override single fields.
+    randomize : callable, optional
+        ``randomize(master, rng)`` called after each reset's restore (initial pose noise,
+        payload, ...), with the environment's seeded generator.
+
+    Notes
+    -----
+    Observation: roll, pitch, yaw (rad) and the body's angular rates wx, wy, wz (rad/s),
+    float32. Action: 8 values in [-1, 1], ``xc1..xc4, yc1..yc4`` for toes RH, RF, LF, LH.
+    Reward per agent step: ``w_f * d(|x - x0| / cos(ramp)) - w_d * d|y - y0|`` (paper eq. 2).
+    ``terminated`` on a fall, a drift, a plant failure or reaching the goal;
+    ``truncated`` at the time limit.
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        scenario: str | Path | None = None,
+        master_factory: Callable[[], Master] | None = None,
+        config: EnvConfig | None = None,
+        randomize: Callable[[Master, np.random.Generator], None] | None = None,
+        **overrides: Any,
+    ) -> None:
+        super().__init__()
+        self.config = replace(config or EnvConfig(), **overrides)
+        cfg = self.config
+        if master_factory is not None:
+            self.master = master_factory()
+        else:
+            path = Path(scenario) if scenario is not None else DEFAULT_SCENARIO
+            self.master = load_scenario(path)
+        self.scenario = scenario
+        self._randomize = randomize
+        m = self.master
+        for comp in (cfg.plant, cfg.controller):
+            if comp not in m.components:
+                raise ConfigurationError(
+                    f"LaelapsEnv needs a component {comp!r} in the master "
+                    f"(it has {', '.join(m.components)})"
+                )
+        self._obs_names = [f"{cfg.plant}.body.{n}" for n in OBSERVED]
+        self._action_names = [f"{cfg.controller}.{leg}.toe.xc" for leg in TOE_ORDER] + [
+            f"{cfg.controller}.{leg}.toe.yc" for leg in TOE_ORDER
+        ]
+        for name in [*self._obs_names, *self._action_names,
+                     f"{cfg.plant}.body.x", f"{cfg.plant}.body.y"]:
+            m.variable(name)
+        lo = np.array([cfg.xc_range[0]] * 4 + [cfg.yc_range[0]] * 4)
+        hi = np.array([cfg.xc_range[1]] * 4 + [cfg.yc_range[1]] * 4)
+        self._centre_mid, self._centre_half = (hi + lo) / 2.0, (hi - lo) / 2.0
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(8,), dtype=np.float32)
+        big = np.float32(np.finfo(np.float32).max)
+        bound = np.array([math.pi] * 3 + [big] * 3, dtype=np.float32)
+        self.observation_space = gym.spaces.Box(-bound, bound, dtype=np.float32)
+        self._cos_ramp = math.cos(math.radians(cfg.ramp_angle_deg))
+        self._pitch_limit = cfg.max_pitch + abs(math.radians(cfg.ramp_angle_deg))
+        self._steps_per_action = max(1, round(cfg.agent_period / m.step_size))
+        m.initialize()
+        self._initial = m.snapshot()
+        self._x0 = self._y0 = 0.0
+        self._progress = self._drift = 0.0
+        self._needs_reset = True
+
+    # ------------------------------------------------------------------ helpers
+    def centres(self, action: np.ndarray) -> np.ndarray:
+        """Ellipse centres (m) for an action in [-1, 1]: ``xc1..4, yc1..4``."""
+        a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+        return self._centre_mid + self._centre_half * a
+
+    def _observe(self) -> np.ndarray:
+        m = self.master
+        obs = np.array([m.get(n) for n in self._obs_names], dtype=np.float32)
+        obs[:3] = np.clip(obs[:3], -math.pi, math.pi)
+        return obs
+
+    def _position(self) -> tuple[float, float]:
+        cfg = self.config
+        return self.master.get(f"{cfg.plant}.body.x"), self.master.get(f"{cfg.plant}.body.y")
+
+    def _info(self, **extra: Any) -> dict[str, Any]:
+        cfg = self.config
+        x, y = self._position()
+        info = {"time": self.master.time, "distance": self._progress, "drift": y - self._y0,
+                "x": x, "y": y}
+        for name in cfg.extra_info:
+            full = f"{cfg.plant}.{name}"
+            if self.master.variables(full):
+                info[name] = self.master.get(full)
+        info.update(extra)
+        return info
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Restore the initial snapshot (no re-instantiation) and return (obs, info)."""
+        super().reset(seed=seed)
+        self.master.restore(self._initial)
+        if self._randomize is not None:
+            self._randomize(self.master, self.np_random)
+        self._x0, self._y0 = self._position()
+        self._progress, self._drift = 0.0, 0.0
+        self._needs_reset = False
+        return self._observe(), self._info()
+
+    def step(self, action):
+        """Hold the action for one agent period; return obs, reward, terminated, truncated, info."""
+        if self._needs_reset:
+            raise RuntimeError("LaelapsEnv.step() before reset() (or after the episode ended)")
+        action = np.asarray(action, dtype=float).reshape(-1)
+        if action.shape != (8,) or not np.all(np.isfinite(action)):
+            raise ValueError(f"action must be 8 finite values in [-1, 1], got {action!r}")
+        cfg, m = self.config, self.master
+        for name, value in zip(self._action_names, self.centres(action), strict=True):
+            m.set(name, float(value))
+        failure = None
+        try:
+            for _ in range(self._steps_per_action):
+                m.step()
+        except StepFailed as exc:
+            failure = str(exc)
+        x, y = self._position()
+        progress = abs(x - self._x0) / self._cos_ramp
+        drift = abs(y - self._y0)
+        reward = cfg.w_forward * (progress - self._progress) - cfg.w_drift * (drift - self._drift)
+        self._progress, self._drift = progress, drift
+        if failure is not None:
+            obs = np.zeros(6, dtype=np.float32)
+            self._needs_reset = True
+            return obs, float(reward), True, False, self._info(reason="plant failure",
+                                                               failure=failure)
+        obs = self._observe()
+        roll, pitch, yaw = (float(v) for v in obs[:3])
+        reason = None
+        if abs(roll) > cfg.max_roll:
+            reason = "roll"
+        elif abs(pitch) > self._pitch_limit:
+            reason = "pitch"
+        elif abs(yaw) > cfg.max_yaw:
+            reason = "yaw"
+        elif drift > cfg.max_lateral:
+            reason = "lateral drift"
+        elif progress >= cfg.goal_distance:
+            reason = "goal"
+        terminated = reason is not None
+        elapsed = m.time - m.start_time
+        truncated = not terminated and elapsed >= cfg.time_limit - 0.5 * m.step_size
+        self._needs_reset = terminated or truncated
+        info = self._info(reason=reason or ("time limit" if truncated else None),
+                          success=reason == "goal")
+        return obs, float(reward), terminated, truncated, info
+
+    def close(self) -> None:
+        """Terminate the master's components."""
+        self.master.terminate()
