@@ -1,0 +1,133 @@
+"""LaelapsEnv's bookkeeping on a small kinematic robot whose motion is known in closed form.
+
+`KinematicRobot` is a real cosim component with the robot's variable names: the body moves
+forward at `speed`, sideways at `lateral_speed`, and yaws at a rate set by the difference of
+the left and right ellipse centres. It exercises reward, termination, truncation, failure
+handling and resets exactly; the Exudyn robot is checked in tests/laelaps (slow, real plant).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from agent.env import EnvConfig, LaelapsEnv
+from cosim import Component, Master, StepFailed, real
+
+LEGS = ("LF", "RF", "LH", "RH")
+
+
+class KinematicRobot(Component):
+    def __init__(self, speed=0.5, lateral_speed=0.02, yaw_gain=1.0, fail_at=math.inf):
+        inputs = [real(f"{leg}.toe.{c}", "input", -0.525 if c == "yc" else 0.0, "m")
+                  for leg in LEGS for c in ("xc", "yc")]
+        outputs = [real(f"body.{n}", "output", 0.0, u) for n, u in (
+            ("x", "m"), ("y", "m"), ("z", "m"), ("roll", "rad"), ("pitch", "rad"),
+            ("yaw", "rad"), ("wx", "rad/s"), ("wy", "rad/s"), ("wz", "rad/s"))]
+        super().__init__(inputs + outputs)
+        self.speed, self.lateral, self.gain, self.fail_at = speed, lateral_speed, yaw_gain, fail_at
+
+    def _on_do_step(self, t, h):
+        if t >= self.fail_at:
+            raise StepFailed(self.instance_name, t, "Newton did not converge")
+        g = self.get
+        wz = self.gain * ((g("LF.toe.xc") + g("LH.toe.xc")) - (g("RF.toe.xc") + g("RH.toe.xc")))
+        v = self._values
+        i = {n: self.value_reference(f"body.{n}") for n in ("x", "y", "yaw", "wz", "z")}
+        v[i["x"]] += self.speed * h
+        v[i["y"]] += self.lateral * h
+        v[i["yaw"]] += wz * h
+        v[i["wz"]] = wz
+        v[i["z"]] = 0.5
+
+
+def make_env(**kw) -> LaelapsEnv:
+    robot_kw = {k: kw.pop(k) for k in ("speed", "lateral_speed", "yaw_gain", "fail_at")
+                if k in kw}
+    cfg = EnvConfig(plant="robot", controller="robot", agent_period=0.1, time_limit=1.0,
+                    ramp_angle_deg=10.0)
+    return LaelapsEnv(master_factory=lambda: Master({"robot": KinematicRobot(**robot_kw)},
+                                                    [], step_size=0.01),
+                      config=cfg, **kw)
+
+
+def test_action_maps_linearly_to_paper_ranges():
+    env = make_env()
+    c = env.centres(np.array([-1, 0, 1, 0.5, -1, 0, 1, 0.5]))
+    assert np.allclose(c, [-0.1, 0.0, 0.1, 0.05, -0.55, -0.525, -0.50, -0.5125])
+
+
+def test_reward_is_progress_along_slope_minus_twice_drift():
+    env = make_env(speed=0.5, lateral_speed=0.02)
+    env.reset(seed=0)
+    _, r, term, trunc, info = env.step(np.zeros(8))
+    dx, dy = 0.5 * 0.1, 0.02 * 0.1
+    assert r == pytest.approx(dx / math.cos(math.radians(10)) - 2 * dy, rel=1e-9)
+    assert not term and not trunc
+    assert info["distance"] == pytest.approx(dx / math.cos(math.radians(10)))
+
+
+def test_time_limit_truncates_and_does_not_terminate():
+    env = make_env(lateral_speed=0.0)
+    env.reset(seed=0)
+    flags = [env.step(np.zeros(8))[2:4] for _ in range(10)]
+    assert flags[-1] == (False, True) and all(f == (False, False) for f in flags[:-1])
+    with pytest.raises(RuntimeError, match="before reset"):
+        env.step(np.zeros(8))
+
+
+def test_yaw_beyond_limit_terminates():
+    env = make_env(yaw_gain=5.0, lateral_speed=0.0)
+    env.reset(seed=0)
+    turn_left = np.array([0, 0, 1, 1, 0, 0, 0, 0], dtype=np.float32)  # RH, RF, LF, LH order
+    for _ in range(10):
+        obs, _, term, trunc, info = env.step(turn_left)
+        if term:
+            break
+    assert term and not trunc and info["reason"] == "yaw" and abs(obs[2]) > 0.19
+
+
+def test_goal_terminates_with_success():
+    env = make_env(speed=40.0, lateral_speed=0.0)
+    env.reset(seed=0)
+    *_, term, trunc, info = env.step(np.zeros(8))
+    assert term and info["reason"] == "goal" and info["success"]
+
+
+def test_plant_failure_ends_episode_and_reset_recovers():
+    env = make_env(fail_at=0.25, lateral_speed=0.0)
+    env.reset(seed=1)
+    outs = [env.step(np.zeros(8)) for _ in range(3)]
+    _, _, term, trunc, info = outs[-1]
+    assert term and not trunc and info["reason"] == "plant failure"
+    assert "Newton" in info["failure"]
+    obs, info = env.reset(seed=1)
+    assert info["time"] == 0.0 and np.all(obs == 0.0)
+    assert not env.step(np.zeros(8))[2]
+
+
+def test_reset_restores_snapshot_and_is_reproducible():
+    env = make_env(yaw_gain=0.3)
+    rng = np.random.default_rng(3)
+    actions = rng.uniform(-1, 1, size=(5, 8))
+    runs = []
+    for _ in range(2):
+        env.reset(seed=7)
+        runs.append([env.step(a)[0] for a in actions])
+    assert all(np.array_equal(a, b) for a, b in zip(*runs, strict=True))
+
+
+def test_passes_gymnasium_env_checker():
+    check_env(make_env(), skip_render_check=True)
+
+
+def test_bad_action_and_missing_components_are_refused():
+    env = make_env()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="8 finite values"):
+        env.step(np.full(8, np.nan))
+    with pytest.raises(Exception, match="needs a component 'plant'"):
+        LaelapsEnv(master_factory=lambda: Master({"robot": KinematicRobot()}, [], 0.01))
