@@ -1,0 +1,224 @@
+"""The ``laelaps`` command line: ``laelaps run SCENARIO``, ``laelaps demo``, ...
+
+Each subcommand is one :func:`register` call: a name, a help line, a function adding
+its arguments, and its handler as an import path ``"module:function"`` imported only
+when the subcommand runs (so ``laelaps run`` never imports torch). A handler takes the
+parsed arguments and returns the exit code; the last line it prints to stdout is the
+path of its result folder.
+
+Every expected failure (a bad scenario, a failed step, a missing file) prints
+``laelaps: error: <one line>`` to stderr and exits with code 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+PROG = "laelaps"
+EXIT_ERROR = 2
+EXIT_INTERRUPTED = 130
+ROOT = Path(__file__).resolve().parent.parent  # the repository / package root
+DEMO_SCENARIO = "scenarios/ramp_up_10_open_loop.toml"
+DEMO_FALLBACK = "scenarios/controller_servo.toml"  # while DEMO_SCENARIO does not exist
+DEFAULT_OUT = "runs"
+
+
+class CliError(Exception):
+    """An expected failure of a command, reported as one line without a traceback."""
+
+
+@dataclass(frozen=True)
+class Command:
+    """One subcommand: its help line, how it adds its arguments, and its handler."""
+
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    handler: str  # "module:function", imported when the command runs
+
+
+COMMANDS: dict[str, Command] = {}
+
+
+def register(name: str, help: str, add_arguments: Callable[[argparse.ArgumentParser], None],
+             handler: str) -> None:
+    """Add the subcommand ``name``; ``handler`` is ``"module:function(args) -> int"``."""
+    COMMANDS[name] = Command(help, add_arguments, handler)
+
+
+# ---------------------------------------------------------------------- run / demo
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    return value
+
+
+def add_run_options(parser: argparse.ArgumentParser) -> None:
+    """Options shared by ``run`` and ``demo``."""
+    parser.add_argument("--out", metavar="DIR", default=DEFAULT_OUT,
+                        help=f"folder that receives the result folder (default: {DEFAULT_OUT}/)")
+    parser.add_argument("--stop-time", metavar="T", type=_seconds, default=None,
+                        help="stop at T s instead of the scenario's stop_time")
+    parser.add_argument("--no-progress", action="store_true",
+                        help="never show the progress bar")
+
+
+def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML)")
+    add_run_options(parser)
+
+
+def demo_scenario(root: Path = ROOT) -> Path:
+    """The demo's scenario file: DEMO_SCENARIO, or DEMO_FALLBACK while it does not exist."""
+    for candidate in (DEMO_SCENARIO, DEMO_FALLBACK):
+        path = root / candidate
+        if path.is_file():
+            return path
+    raise CliError(f"no demo scenario: neither {root / DEMO_SCENARIO} nor "
+                   f"{root / DEMO_FALLBACK} exists")
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """``laelaps run SCENARIO``: run a scenario file and write its result folder."""
+    return run_scenario(Path(args.scenario), Path(args.out), args.stop_time,
+                        progress=not args.no_progress)
+
+
+def demo_command(args: argparse.Namespace) -> int:
+    """``laelaps demo``: run the default scenario."""
+    return run_scenario(demo_scenario(), Path(args.out), args.stop_time,
+                        progress=not args.no_progress)
+
+
+def run_scenario(path: Path, out: Path, stop_time: float | None = None,
+                 progress: bool = True) -> int:
+    """Load, run and save one scenario; print a short summary, then the result folder.
+
+    Parameters
+    ----------
+    path : Path
+        The scenario file.
+    out : Path
+        Folder in which the run's own result folder is created.
+    stop_time : float, optional
+        Overrides the scenario's stop time, s.
+    progress : bool
+        Show the progress bar on stderr (only once a run has lasted a few seconds).
+
+    Returns
+    -------
+    int
+        0 when the run completed, 2 when a step failed, 130 when interrupted (the result
+        folder is written in every case once the scenario has loaded).
+    """
+    from cosim import CosimError
+    from cosim.scenario import read_scenario
+
+    from .progress import Progress
+    from .results import RunOutcome, make_run_folder, write_results
+
+    scenario = read_scenario(path)
+    if stop_time is not None:
+        scenario = scenario.with_stop_time(stop_time, key="--stop-time")
+    if out.exists() and not out.is_dir():
+        raise CliError(f"--out {out}: is a file, expected a folder")
+    master = scenario.build()
+    outcome = RunOutcome()
+    bar = Progress(scenario.start_time, scenario.stop_time) if progress else None
+    began = time.perf_counter()
+    try:
+        master.initialize(scenario.start_time, scenario.stop_time)
+        every = max(1, min(100, scenario.n_steps // 100))
+        master.run(scenario.stop_time,
+                   callback=(lambda m: bar.update(m.time)) if bar else None,
+                   callback_every=every)
+    except CosimError as exc:
+        outcome = RunOutcome("failed", _one_line(str(exc)))
+    except KeyboardInterrupt:
+        outcome = RunOutcome("interrupted", f"interrupted at t = {master.time:.6g} s")
+    wall = time.perf_counter() - began
+    if bar is not None:
+        bar.close(master.time)
+    try:
+        folder = make_run_folder(out, scenario.name)
+        summary = write_results(folder, scenario, master, master.recorder, wall, outcome)
+    finally:
+        master.terminate()
+    _print_summary(scenario.name, summary)
+    print(folder.resolve())
+    if outcome.status == "failed":
+        raise CliError(f"{scenario.path}: run stopped: {outcome.error} "
+                       f"(partial results in {folder.resolve()})")
+    return EXIT_INTERRUPTED if outcome.status == "interrupted" else 0
+
+
+def _print_summary(name: str, summary: dict) -> None:
+    def fmt(key: str, unit: str) -> str:
+        value = summary.get(key)
+        return "n/a" if value is None else f"{value:.4g} {unit}".rstrip()
+
+    print(f"{name}: {summary['status']}, simulated {fmt('sim_time', 's')} in "
+          f"{fmt('wall_time', 's')} ({fmt('realtime_factor', 'x real time')})")
+    print(f"  distance {fmt('distance', 'm')}, drift {fmt('drift', 'm')}, max |roll| "
+          f"{fmt('max_roll', 'rad')}, |pitch| {fmt('max_pitch', 'rad')}, |yaw| "
+          f"{fmt('max_yaw', 'rad')}, max |torque| {fmt('max_torque', 'N.m')}")
+
+
+register("run", "run a scenario file and write its result folder", _add_run_arguments,
+         "laelaps.cli:run_command")
+register("demo", f"run the default scenario ({DEMO_SCENARIO})", add_run_options,
+         "laelaps.cli:demo_command")
+
+
+# ---------------------------------------------------------------------- main
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every registered subcommand."""
+    parser = argparse.ArgumentParser(
+        prog=PROG, description="Laelaps II slope-trotting co-simulation.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for name, command in COMMANDS.items():
+        p = sub.add_parser(name, help=command.help, description=command.help)
+        command.add_arguments(p)
+        p.set_defaults(handler=command.handler)
+    return parser
+
+
+def _load_handler(path: str) -> Callable[[argparse.Namespace], int]:
+    module, _, attr = path.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``laelaps`` console script; returns the exit code."""
+    args = build_parser().parse_args(argv)
+    from cosim import CosimError
+
+    try:
+        return int(_load_handler(args.handler)(args) or 0)
+    except (CliError, CosimError, OSError) as exc:
+        print(f"{PROG}: error: {_describe(exc)}", file=sys.stderr)
+        return EXIT_ERROR
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def _describe(exc: BaseException) -> str:
+    if isinstance(exc, OSError) and exc.filename is not None:
+        return _one_line(f"{exc.filename}: {exc.strerror or exc}")
+    return _one_line(str(exc))
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

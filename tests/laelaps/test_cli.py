@@ -1,0 +1,276 @@
+"""`laelaps run` / `laelaps demo`: result folders, summaries checked by hand, one-line errors."""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import math
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim.scenario import read_scenario
+from laelaps import cli
+
+ROOT = Path(__file__).resolve().parents[2]
+COMPONENTS = "tests.laelaps.components"
+
+WALK = f"""
+[simulation]
+step_size = 0.01
+stop_time = 2.0
+
+[components.plant]
+type = "{COMPONENTS}:Walker"
+options = {{ ramp_angle_deg = 10.0 }}
+parameters = {{ vx = 0.5, vy = -0.02, roll_amp = 0.1 }}
+
+[components.controller]
+type = "{COMPONENTS}:Driver"
+parameters = {{ amplitude = 12.0 }}
+
+[[connect]]
+from = "controller"
+to = "plant"
+
+[record]
+variables = ["plant.body.*", "*.torque"]
+
+[[plots]]
+title = "Body position"
+variables = ["plant.body.x", "plant.body.y"]
+
+[[plots]]
+title = "Torque"
+variables = ["controller.LF.hip.torque"]
+"""
+
+
+def scenario(tmp_path: Path, text: str = WALK, name: str = "walk.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def run(capsys, *argv: str) -> tuple[int, list[str], str]:
+    code = cli.main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out.splitlines(), err
+
+
+def test_run_writes_the_whole_result_folder(tmp_path, capsys):
+    code, out, err = run(capsys, "run", scenario(tmp_path), "--out", tmp_path / "runs")
+    assert code == 0, err
+    folder = Path(out[-1])
+    assert folder.parent == (tmp_path / "runs").resolve()
+    assert re.fullmatch(r"walk-\d{8}-\d{6}", folder.name)
+    assert sorted(p.name for p in folder.iterdir()) == [
+        "body-position.png", "scenario.toml", "signals.csv", "signals.npz", "summary.json",
+        "torque.png"]
+
+    summary = json.loads((folder / "summary.json").read_text())
+    # the body moves 0.5 m/s for 2 s along x on a 10 degree ramp: 1 m / cos(10 deg)
+    assert summary["distance"] == pytest.approx(1.0 / math.cos(math.radians(10.0)), rel=1e-12)
+    assert summary["drift"] == pytest.approx(0.04, rel=1e-12)
+    assert summary["max_roll"] == pytest.approx(0.1, rel=1e-12)  # sin(2 pi t) = 1 at t = 0.25
+    assert summary["max_pitch"] == 0.0 and summary["max_yaw"] == 0.0
+    assert summary["max_torque"] == pytest.approx(12.0, rel=1e-12)
+    assert summary["sim_time"] == pytest.approx(2.0)
+    assert summary["realtime_factor"] == pytest.approx(2.0 / summary["wall_time"])
+    assert summary["status"] == "completed" and summary["error"] is None
+
+    signals = np.load(folder / "signals.npz")
+    np.testing.assert_allclose(signals["time"], np.linspace(0.0, 2.0, 201), atol=1e-12)
+    np.testing.assert_allclose(signals["plant.body.x"], 0.5 * signals["time"], atol=1e-12)
+    header = (folder / "signals.csv").read_text().splitlines()[0].split(",")
+    assert header[0] == "time" and "controller.LF.hip.torque" in header
+    for png in ("body-position.png", "torque.png"):
+        assert (folder / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+    resolved = read_scenario(folder / "scenario.toml")
+    assert resolved.components["plant"].parameters["vx"] == 0.5
+    assert resolved.connections == (("controller.LF.hip.torque", "plant.LF.hip.torque"),)
+    assert resolved.stop_time == 2.0 and resolved.algorithm == "gauss-seidel"
+    assert "distance" in out[-3] or any("distance" in line for line in out[:-1])
+
+
+def test_without_plots_a_default_plot_and_without_ramp_the_hypotenuse(tmp_path, capsys):
+    text = (WALK.split("[[plots]]")[0]
+            .replace("options = { ramp_angle_deg = 10.0 }", "")
+            .replace("roll_amp = 0.1", "vz = 0.375"))
+    code, out, _ = run(capsys, "run", scenario(tmp_path, text), "--out", tmp_path)
+    assert code == 0
+    folder = Path(out[-1])
+    assert (folder / "recorded-signals.png").is_file()
+    summary = json.loads((folder / "summary.json").read_text())
+    # dx = 1.0 m, dz = 0.75 m: 1.25 m along the body's path
+    assert summary["distance"] == pytest.approx(1.25, rel=1e-12)
+
+
+def test_unrecorded_figures_are_null(tmp_path, capsys):
+    text = WALK.replace('variables = ["plant.body.*", "*.torque"]', 'variables = ["plant.vx"]')
+    text = text.split("[[plots]]")[0]
+    code, out, _ = run(capsys, "run", scenario(tmp_path, text), "--out", tmp_path)
+    assert code == 0
+    summary = json.loads((Path(out[-1]) / "summary.json").read_text())
+    for key in ("distance", "drift", "max_roll", "max_pitch", "max_yaw", "max_torque"):
+        assert summary[key] is None
+
+
+def test_stop_time_override_and_two_runs_get_two_folders(tmp_path, capsys):
+    path = scenario(tmp_path)
+    folders = []
+    for _ in range(2):
+        code, out, _ = run(capsys, "run", path, "--out", tmp_path, "--stop-time", "0.5")
+        assert code == 0
+        folders.append(Path(out[-1]))
+    assert folders[0] != folders[1]
+    signals = np.load(folders[1] / "signals.npz")
+    assert signals["time"][-1] == pytest.approx(0.5) and len(signals["time"]) == 51
+    assert read_scenario(folders[1] / "scenario.toml").stop_time == 0.5
+
+
+@pytest.mark.parametrize("argv, fragments", [
+    (["run", "{tmp}/none.toml"], ["none.toml: no such file"]),
+    (["run", "{tmp}/walk.toml", "--stop-time", "-1"], ["--stop-time: got -1.0 s"]),
+    (["run", "{tmp}/walk.toml", "--stop-time", "0.005"], ["whole number of 0.01 s steps"]),
+    (["run", "{tmp}/walk.toml", "--out", "{tmp}/walk.toml"], ["--out", "is a file"]),
+    (["run", "{tmp}/bad.toml"], ["bad.toml: components.plant.parameters.vw", "has no variable"]),
+])
+def test_expected_failures_are_one_line_and_exit_2(tmp_path, capsys, argv, fragments):
+    scenario(tmp_path)
+    scenario(tmp_path, WALK.replace("vx = 0.5", "vw = 0.5"), "bad.toml")
+    code, out, err = run(capsys, *[a.format(tmp=tmp_path) for a in argv])
+    assert code == 2
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("laelaps: error: "), err
+    for fragment in fragments:
+        assert fragment in lines[0]
+    assert not list(tmp_path.glob("walk-*")) and not list(tmp_path.glob("runs"))
+
+
+def test_a_failed_step_keeps_partial_results_and_exits_2(tmp_path, capsys):
+    text = WALK.replace("ramp_angle_deg = 10.0", "ramp_angle_deg = 10.0, fail_at = 0.5")
+    code, out, err = run(capsys, "run", scenario(tmp_path, text), "--out", tmp_path)
+    assert code == 2
+    assert err.count("\n") == 1 and "plant: step at t = 0.5 s failed: the body fell over" in err
+    folder = Path(out[-1])
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["status"] == "failed" and "fell over" in summary["error"]
+    assert summary["sim_time"] == pytest.approx(0.5)
+    assert np.load(folder / "signals.npz")["time"][-1] == pytest.approx(0.5)
+
+
+def test_python_dash_m_laelaps_in_a_fresh_process(tmp_path):
+    path = scenario(tmp_path)
+    env = dict(os.environ, MPLBACKEND="Agg")
+    ok = subprocess.run([sys.executable, "-m", "laelaps", "run", str(path), "--out",
+                         str(tmp_path / "r"), "--stop-time", "0.1"], cwd=ROOT, env=env,
+                        capture_output=True, text=True, timeout=120)
+    assert ok.returncode == 0, ok.stderr
+    assert Path(ok.stdout.splitlines()[-1]).is_dir()
+    bad = subprocess.run([sys.executable, "-m", "laelaps", "run", str(tmp_path / "x.toml")],
+                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr
+    assert bad.stderr.strip() == f"laelaps: error: {tmp_path / 'x.toml'}: no such file; " \
+        "expected a scenario TOML file"
+
+
+def test_demo_scenario_prefers_the_ramp_and_falls_back(tmp_path):
+    with pytest.raises(cli.CliError, match="no demo scenario"):
+        cli.demo_scenario(tmp_path)
+    (tmp_path / "scenarios").mkdir()
+    (tmp_path / cli.DEMO_FALLBACK).write_text("")
+    assert cli.demo_scenario(tmp_path) == tmp_path / cli.DEMO_FALLBACK
+    (tmp_path / cli.DEMO_SCENARIO).write_text("")
+    assert cli.demo_scenario(tmp_path) == tmp_path / cli.DEMO_SCENARIO
+
+
+def _echo(args: argparse.Namespace) -> int:
+    print(f"echo {args.word}")
+    return 3
+
+
+def test_a_subcommand_is_one_registration(capsys):
+    def add(parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("word")
+
+    cli.register("echo-test", "print a word", add, f"{__name__}:_echo")
+    try:
+        assert cli.main(["echo-test", "hello"]) == 3
+        assert capsys.readouterr().out == "echo hello\n"
+    finally:
+        del cli.COMMANDS["echo-test"]
+    assert set(cli.COMMANDS) >= {"run", "demo"}
+    with pytest.raises(SystemExit) as info:
+        cli.main([])
+    assert info.value.code == 2
+
+
+SERVO_READY = (ROOT / "scenarios" / "controller_servo.toml").is_file() and all(
+    importlib.util.find_spec(m) is not None for m in ("plant.servo", "controller"))
+
+
+@pytest.mark.skipif(not SERVO_READY, reason="scenarios/controller_servo.toml, plant.servo or "
+                    "controller is not there yet")
+def test_end_to_end_controller_servo_scenario(tmp_path, capsys):
+    code, out, err = run(capsys, "run", ROOT / "scenarios" / "controller_servo.toml",
+                         "--out", tmp_path, "--no-progress")
+    assert code == 0, err
+    folder = Path(out[-1])
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    assert summary["max_torque"] is None or 0.0 < summary["max_torque"] <= 50.0 + 1e-9
+    signals = np.load(folder / "signals.npz")
+    assert all(np.isfinite(signals[k]).all() for k in signals.files)
+
+
+SERVO_LOOP = """
+[simulation]
+step_size = 0.001
+stop_time = 0.6
+
+[components.plant]
+type = "plant.servo:JointServo"
+
+[components.controller]
+type = "controller:LaelapsController"
+
+[[connect]]
+from = "controller"
+to = "plant"
+
+[[connect]]
+from = "plant"
+to = "controller"
+
+[record]
+variables = ["plant.*.angle", "controller.*.angle_ref", "*.torque"]
+"""
+
+
+def test_end_to_end_controller_against_the_joint_servos(tmp_path, capsys):
+    """The real controller closes the loop on the linear servos through `laelaps run`."""
+    pytest.importorskip("plant.servo")
+    pytest.importorskip("controller")
+    code, out, err = run(capsys, "run", scenario(tmp_path, SERVO_LOOP, "servo.toml"),
+                         "--out", tmp_path)
+    assert code == 0, err
+    folder = Path(out[-1])
+    summary = json.loads((folder / "summary.json").read_text())
+    assert 0.0 < summary["max_torque"] <= 50.0 + 1e-9  # the PID output is clipped at 50 N.m
+    signals = np.load(folder / "signals.npz")
+    settled = signals["time"] > 0.3
+    for leg in ("LF", "RF", "LH", "RH"):
+        for joint in ("hip", "knee"):
+            angle = signals[f"plant.{leg}.{joint}.angle"][settled]
+            ref = signals[f"controller.{leg}.{joint}.angle_ref"][settled]
+            # tracks the trot's ~0.25 rad swing to within 0.15 rad once started
+            assert np.ptp(ref) > 0.15 and np.max(np.abs(angle - ref)) < 0.15
+    assert (folder / "recorded-signals.png").is_file()
