@@ -11,6 +11,7 @@ The master's overhead is row 2 minus row 1. Run: .venv/bin/python benchmarks/ben
 from __future__ import annotations
 
 import math
+import shutil
 import sys
 import tempfile
 import time
@@ -97,11 +98,12 @@ def fmpy_hand_loop(paths: list[Path]) -> float:
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    slaves, refs = [], []
+    slaves, refs, folders = [], [], []
     for i, path in enumerate(paths):
         md = read_model_description(str(path))
         vr = {v.name: v.valueReference for v in md.modelVariables}
-        s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)),
+        folders.append(extract(str(path)))
+        s = FMU2Slave(guid=md.guid, unzipDirectory=folders[-1],
                       modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"f{i}")
         s.instantiate()
         s.setupExperiment(startTime=0.0)
@@ -126,6 +128,8 @@ def fmpy_hand_loop(paths: list[Path]) -> float:
     for s in slaves:
         s.terminate()
         s.freeInstance()
+    for folder in folders:
+        shutil.rmtree(folder, ignore_errors=True)
     return result
 
 

@@ -18,14 +18,15 @@ from .errors import (
 from .variables import Causality, ModelDescription, Variability, Variable
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .fmu import FmuComponent
+    from .fmu import FmuComponent, FmuError
     from .master import Master
     from .recorder import Recorder
     from .scenario import ScenarioError, load_scenario
 
 __all__ = [
     "AlgebraicLoopError", "Causality", "Component", "ComponentState", "ConfigurationError",
-    "CosimError", "FmuComponent", "LifecycleError", "Master", "ModelDescription", "Recorder",
+    "CosimError", "FmuComponent", "FmuError", "LifecycleError", "Master", "ModelDescription",
+    "Recorder",
     "ScenarioError", "State", "StepFailed", "Variability", "Variable", "load_scenario", "real",
 ]
 
@@ -33,6 +34,7 @@ _LAZY = {
     "Master": ".master",
     "Recorder": ".recorder",
     "FmuComponent": ".fmu",  # imports fmpy only when an FMU is used
+    "FmuError": ".fmu",
     "load_scenario": ".scenario",
     "ScenarioError": ".scenario",
 }

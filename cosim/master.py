@@ -334,6 +334,8 @@ class Master:
     def get(self, full_name: str) -> float:
         """Value of ``"component.variable"``."""
         comp, var = self._variable(full_name, "variable")
+        if var.type != "Real":  # FMI value references overlap between types
+            return self.components[comp].get(var.name)
         return float(self.components[comp].get_real([var.value_reference])[0])
 
     def set(self, full_name: str, value: float) -> None:
