@@ -248,3 +248,22 @@ class LaelapsEnv(gym.Env):
     def close(self) -> None:
         """Terminate the master's components."""
         self.master.terminate()
+
+
+@dataclass(frozen=True)
+class ScenarioEnvFactory:
+    """A picklable ``() -> LaelapsEnv`` for a scenario file (for training workers).
+
+    Parameters
+    ----------
+    scenario : str
+        Path of the scenario file.
+    config : EnvConfig
+        Task settings.
+    """
+
+    scenario: str
+    config: EnvConfig = field(default_factory=EnvConfig)
+
+    def __call__(self) -> LaelapsEnv:
+        return LaelapsEnv(scenario=self.scenario, config=self.config)

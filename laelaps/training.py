@@ -1,0 +1,181 @@
+"""``laelaps train`` and ``laelaps evaluate``: DDPG on a scenario, and policy evaluation.
+
+``evaluate`` runs seeded episodes of a saved policy (or, with ``--baseline``, of fixed
+ellipse centres: the controller without the learned layer) and writes
+``evaluation.json``: ``episodes``, ``success_rate`` and each episode's summary (final
+x/y/z, distance, drift, max |roll|, |pitch|, |yaw| and max |torque|).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .cli import CliError, register
+
+TRAIN_OUT = "runs"
+
+
+def _scenario_env(path: Path, time_limit: float | None):
+    """A picklable env factory for ``path``, its ramp angle read from the scenario."""
+    from agent.env import EnvConfig, ScenarioEnvFactory
+    from cosim.scenario import read_scenario
+
+    from .results import ramp_angle_rad
+
+    scenario = read_scenario(path)
+    cfg = EnvConfig()
+    angle = ramp_angle_rad(scenario, cfg.plant)
+    cfg = replace(cfg, ramp_angle_deg=0.0 if angle is None else math.degrees(angle))
+    if time_limit is not None:
+        cfg = replace(cfg, time_limit=time_limit)
+    return scenario, ScenarioEnvFactory(str(path.resolve()), cfg)
+
+
+# ---------------------------------------------------------------------- train
+def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
+    # defaults are TrainConfig's; not imported here so that the parser never loads torch
+    parser.add_argument("scenario", metavar="SCENARIO", help="scenario file of the task (TOML)")
+    parser.add_argument("--out", metavar="DIR", default=None,
+                        help=f"run folder (default: {TRAIN_OUT}/train-<scenario>)")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue from the run folder's checkpoint after a kill")
+    parser.add_argument("--steps", type=int, default=None,
+                        help="agent steps to train for (default 5000)")
+    parser.add_argument("--eval-interval", type=int, default=None,
+                        help="agent steps between evaluations (default 500)")
+    parser.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    parser.add_argument("--time-limit", type=float, default=None,
+                        help="episode time limit, s (default 30)")
+    parser.add_argument("--serial", action="store_true",
+                        help="evaluate in the training process instead of a second one")
+
+
+def train_command(args: argparse.Namespace) -> int:
+    """Train DDPG on the scenario's task; print the run folder last."""
+    from agent.train import TrainConfig, train
+
+    path = Path(args.scenario)
+    scenario, env_fn = _scenario_env(path, args.time_limit)
+    base = TrainConfig()
+    config = replace(base, total_steps=args.steps or base.total_steps,
+                     eval_interval=args.eval_interval or base.eval_interval,
+                     parallel_eval=not args.serial, ddpg=replace(base.ddpg, seed=args.seed))
+    out = Path(args.out) if args.out else Path(TRAIN_OUT) / f"train-{scenario.name}"
+    result = train(env_fn, config, out, resume=args.resume)
+    print(f"trained {scenario.name}: best evaluation reward {result_best(result)}")
+    print(out.resolve())
+    return 0
+
+
+def result_best(result: Any) -> str:
+    value = getattr(result, "best_eval_reward", None)
+    return "n/a" if value is None else f"{value:.3f}"
+
+
+# ---------------------------------------------------------------------- evaluate
+def _add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("policy", metavar="POLICY",
+                        help="trained actor (.pt), or 'baseline' for fixed ellipse centres")
+    parser.add_argument("scenario", metavar="SCENARIO", help="scenario file of the task (TOML)")
+    parser.add_argument("--episodes", type=int, default=10, help="episodes (default 10)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the first episode")
+    parser.add_argument("--time-limit", type=float, default=None,
+                        help="episode time limit, s (default 30)")
+    parser.add_argument("--out", metavar="DIR", default="runs",
+                        help="folder that receives the result folder (default: runs/)")
+
+
+def evaluate_command(args: argparse.Namespace) -> int:
+    """Evaluate a policy on seeded episodes; write evaluation.json; print the folder last."""
+    from .results import make_run_folder, write_atomic
+
+    if args.episodes < 1:
+        raise CliError(f"--episodes must be >= 1, got {args.episodes}")
+    path = Path(args.scenario)
+    scenario, env_fn = _scenario_env(path, args.time_limit)
+    policy, label = _policy(args.policy)
+    env = env_fn()
+    try:
+        report = evaluate(env, policy, range(args.seed, args.seed + args.episodes))
+    finally:
+        env.close()
+    report.update(policy=label, scenario=str(path.resolve()))
+    folder = make_run_folder(Path(args.out), f"evaluate-{scenario.name}")
+    write_atomic(folder / "evaluation.json", json.dumps(report, indent=2) + "\n")
+    print(f"{label} on {scenario.name}: success {report['success_rate']:.0%} over "
+          f"{report['episodes']} episodes, mean distance {report['mean_distance']:.3f} m")
+    print(folder.resolve())
+    return 0
+
+
+def _policy(name: str):
+    if name == "baseline":
+        return (lambda obs: np.zeros(8, dtype=np.float32)), "baseline (fixed centres)"
+    from agent.checkpoint import load_policy
+
+    return load_policy(name), str(Path(name).resolve())
+
+
+def evaluate(env: Any, policy: Any, seeds: Any) -> dict[str, Any]:
+    """Run one deterministic episode per seed; return the evaluation report.
+
+    Parameters
+    ----------
+    env : LaelapsEnv
+        The task.
+    policy : callable
+        ``obs -> action`` in [-1, 1].
+    seeds : iterable of int
+        One episode per seed.
+    """
+    master = env.master
+    plant, ctrl = env.config.plant, env.config.controller
+    body = [f"{plant}.body.{n}" for n in ("x", "y", "z", "roll", "pitch", "yaw")]
+    rec = master.add_recorder(body + [f"{ctrl}.*.torque"], decimation=10)
+    episodes = []
+    for seed in seeds:
+        began = time.perf_counter()
+        obs, info = env.reset(seed=int(seed))
+        rec.clear()
+        rec.sample(master.time)
+        total, done, info = 0.0, False, {}
+        while not done:
+            obs, reward, terminated, truncated, info = env.step(policy(obs))
+            total += reward
+            done = terminated or truncated
+        a = rec.arrays()
+        torques = [v for k, v in a.items() if k.endswith(".torque")]
+        episodes.append({
+            "seed": int(seed), "reward": total, "success": bool(info.get("success", False)),
+            "reason": info.get("reason"), "sim_time": info.get("time"),
+            "distance": info.get("distance"), "drift": info.get("drift"),
+            "final_x": float(a[body[0]][-1]), "final_y": float(a[body[1]][-1]),
+            "final_z": float(a[body[2]][-1]),
+            "max_roll": float(np.max(np.abs(a[body[3]]))),
+            "max_pitch": float(np.max(np.abs(a[body[4]]))),
+            "max_yaw": float(np.max(np.abs(a[body[5]]))),
+            "max_torque": float(max(np.max(np.abs(t)) for t in torques)) if torques else None,
+            "wall_time": time.perf_counter() - began,
+        })
+    n = len(episodes)
+    return {
+        "episodes": n,
+        "success_rate": sum(e["success"] for e in episodes) / n,
+        "mean_reward": float(np.mean([e["reward"] for e in episodes])),
+        "mean_distance": float(np.mean([e["distance"] or 0.0 for e in episodes])),
+        "episode": episodes,
+    }
+
+
+register("train", "train DDPG on a scenario's task (checkpoints, logs, best/latest actor)",
+         _add_train_arguments, "laelaps.training:train_command")
+register("evaluate", "evaluate a policy (or 'baseline') on seeded episodes",
+         _add_evaluate_arguments, "laelaps.training:evaluate_command")
