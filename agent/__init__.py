@@ -1,0 +1,30 @@
+"""Learning layer: DDPG over any gymnasium env, and the Laelaps env.
+
+Imports :mod:`cosim` only (plus torch, numpy, gymnasium); the robot reaches it through
+a scenario or an env factory. ``LaelapsEnv`` is imported lazily from :mod:`agent.env`.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from .checkpoint import CheckpointError, Policy, export_policy, load_policy
+from .ddpg import DDPG, DDPGConfig
+from .train import TrainConfig, TrainResult, UnitActions, gym_env_factory, train
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .env import LaelapsEnv
+
+__all__ = [
+    "DDPG", "CheckpointError", "DDPGConfig", "LaelapsEnv", "Policy", "TrainConfig",
+    "TrainResult", "UnitActions", "export_policy", "gym_env_factory", "load_policy", "train",
+]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "LaelapsEnv":
+        from .env import LaelapsEnv
+
+        globals()[name] = LaelapsEnv
+        return LaelapsEnv
+    raise AttributeError(f"module 'agent' has no attribute {name!r}")

@@ -1,0 +1,271 @@
+"""Checkpoints and exported policies: atomic writes, integrity checks, clear refusals.
+
+Two kinds of file:
+
+``checkpoint.pt`` (training state)
+    ``MAGIC`` line, the SHA-256 of the payload in hex and a newline, then the payload as
+    written by ``torch.save``: actor, critic, targets, optimisers, replay buffer, noise
+    state, RNG states, counters and the configuration. Loaded with
+    ``torch.load(weights_only=True)`` after the digest is checked, so a truncated or
+    altered file is refused before anything is unpickled.
+
+policy ``.pt`` (a trained actor, small)
+    A plain ``torch.save`` dictionary ``{"format": POLICY_FORMAT, "version": 1, "obs_dim",
+    "act_dim", "hidden", "state_dict", "sha256", "metadata"}``; ``sha256`` covers the
+    weights. :func:`load_policy` returns a callable ``obs -> action in [-1, 1]``.
+
+Both are written to a temporary file in the same folder, flushed, synced and renamed
+over the destination (``os.replace``), so a kill leaves the old file or the new one,
+never half of one.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import os
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from cosim.errors import ConfigurationError
+
+from .ddpg import Actor
+
+CHECKPOINT_MAGIC = b"LAELAPS-DDPG-CHECKPOINT\n"
+CHECKPOINT_VERSION = 1
+POLICY_FORMAT = "laelaps-ddpg-policy"
+POLICY_VERSION = 1
+
+
+class CheckpointError(ConfigurationError):
+    """A checkpoint or policy file that is missing, corrupt, truncated or does not fit."""
+
+
+# ---------------------------------------------------------------------------- atomic io
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Write ``data`` to ``path`` atomically (temporary file + fsync + ``os.replace``)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        os.fchmod(fd, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    try:  # make the rename itself durable (POSIX); harmless where unsupported
+        dir_fd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(dir_fd)
+        finally:
+            os.close(dir_fd)
+    except OSError:
+        pass
+    return path
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _torch_bytes(obj: Any) -> bytes:
+    buf = io.BytesIO()
+    torch.save(obj, buf)
+    return buf.getvalue()
+
+
+# ---------------------------------------------------------------------------- checkpoints
+def save_checkpoint(path: str | os.PathLike, payload: Mapping[str, Any]) -> Path:
+    """Write a training checkpoint atomically.
+
+    Parameters
+    ----------
+    path : path-like
+        Destination file (conventionally ``<run>/checkpoint.pt``).
+    payload : mapping
+        Tensors, numbers, strings, bytes and nested lists/dicts of them (what
+        ``torch.load(weights_only=True)`` accepts); a ``version`` key is added.
+    """
+    body = _torch_bytes({**payload, "version": CHECKPOINT_VERSION})
+    digest = hashlib.sha256(body).hexdigest().encode("ascii")
+    return atomic_write_bytes(path, CHECKPOINT_MAGIC + digest + b"\n" + body)
+
+
+def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
+    """Read and verify a checkpoint written by :func:`save_checkpoint`.
+
+    Raises
+    ------
+    CheckpointError
+        When the file is missing, not a checkpoint, truncated or corrupt (digest
+        mismatch), unreadable, or of another format version.
+    """
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise CheckpointError(f"cannot read checkpoint {path}: {exc.strerror}") from None
+    if not raw.startswith(CHECKPOINT_MAGIC):
+        raise CheckpointError(
+            f"{path} is not a DDPG checkpoint (expected it to start with "
+            f"{CHECKPOINT_MAGIC.strip().decode()!r})"
+        )
+    head = len(CHECKPOINT_MAGIC)
+    digest, body = raw[head:head + 64], raw[head + 65:]
+    if len(raw) < head + 65 or raw[head + 64:head + 65] != b"\n":
+        raise CheckpointError(f"checkpoint {path} is truncated (no digest line)")
+    if hashlib.sha256(body).hexdigest().encode("ascii") != digest:
+        raise CheckpointError(
+            f"checkpoint {path} is corrupt or truncated ({len(raw)} bytes; its SHA-256 "
+            "does not match the one recorded when it was written)"
+        )
+    try:
+        payload = torch.load(io.BytesIO(body), weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - any unpickling failure means unreadable
+        raise CheckpointError(f"checkpoint {path} is unreadable: {_first_line(exc)}") from None
+    if not isinstance(payload, dict) or payload.get("version") != CHECKPOINT_VERSION:
+        version = payload.get("version") if isinstance(payload, dict) else None
+        raise CheckpointError(
+            f"checkpoint {path} has format version {version!r}, expected {CHECKPOINT_VERSION}"
+        )
+    return payload
+
+
+def check_compatible(path: str | os.PathLike, payload: Mapping[str, Any], obs_dim: int,
+                     act_dim: int, hidden: tuple[int, ...]) -> None:
+    """Refuse a checkpoint made for other observation/action sizes or network sizes."""
+    have = (int(payload["obs_dim"]), int(payload["act_dim"]),
+            tuple(int(h) for h in payload["config"]["hidden"]))
+    want = (int(obs_dim), int(act_dim), tuple(int(h) for h in hidden))
+    if have != want:
+        raise CheckpointError(
+            f"checkpoint {path} was made for obs_dim {have[0]}, act_dim {have[1]}, hidden "
+            f"{list(have[2])}; this run has obs_dim {want[0]}, act_dim {want[1]}, hidden "
+            f"{list(want[2])}"
+        )
+
+
+# ---------------------------------------------------------------------------- policies
+def _weights_digest(state_dict: Mapping[str, torch.Tensor]) -> str:
+    h = hashlib.sha256()
+    for name in sorted(state_dict):
+        t = state_dict[name].detach().to(torch.float32).contiguous().cpu()
+        h.update(name.encode())
+        h.update(str(tuple(t.shape)).encode())
+        h.update(t.numpy().tobytes())
+    return h.hexdigest()
+
+
+def export_policy(actor: Actor, path: str | os.PathLike,
+                  metadata: Mapping[str, Any] | None = None) -> Path:
+    """Save a trained actor as a small self-describing ``.pt`` file (atomically).
+
+    Parameters
+    ----------
+    actor : Actor
+        The network; its ``obs_dim``, ``act_dim`` and ``hidden`` are recorded.
+    path : path-like
+        Destination, e.g. ``policies/ramp_up_10.pt``.
+    metadata : mapping, optional
+        Plain values for people (training step, evaluation reward, scenario, ...).
+    """
+    state = {k: v.detach().clone().cpu() for k, v in actor.state_dict().items()}
+    blob = {
+        "format": POLICY_FORMAT, "version": POLICY_VERSION,
+        "obs_dim": actor.obs_dim, "act_dim": actor.act_dim, "hidden": list(actor.hidden),
+        "state_dict": state, "sha256": _weights_digest(state),
+        "metadata": dict(metadata or {}),
+    }
+    return atomic_write_bytes(path, _torch_bytes(blob))
+
+
+class Policy:
+    """A loaded actor: call it with an observation, get an action in [-1, 1].
+
+    Accepts one observation of shape ``(obs_dim,)`` or a batch ``(n, obs_dim)`` and
+    returns float32 actions of shape ``(act_dim,)`` or ``(n, act_dim)``.
+    """
+
+    def __init__(self, actor: Actor, metadata: dict[str, Any], path: Path) -> None:
+        self.actor = actor.eval()
+        self.obs_dim, self.act_dim, self.hidden = actor.obs_dim, actor.act_dim, actor.hidden
+        self.metadata = metadata
+        self.path = path
+
+    @torch.no_grad()
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        x = np.asarray(obs, dtype=np.float32)
+        if x.shape[-1:] != (self.obs_dim,) or x.ndim > 2:
+            raise ConfigurationError(
+                f"policy {self.path.name} expects observations of shape ({self.obs_dim},) or "
+                f"(n, {self.obs_dim}), got {x.shape}"
+            )
+        if not np.all(np.isfinite(x)):
+            raise ConfigurationError(f"policy {self.path.name} got a non-finite observation {x}")
+        return self.actor(torch.from_numpy(x)).numpy()
+
+    def __repr__(self) -> str:
+        return (f"<Policy {self.path.name}: obs {self.obs_dim} -> act {self.act_dim}, "
+                f"hidden {list(self.hidden)}>")
+
+
+def load_policy(path: str | os.PathLike) -> Policy:
+    """Load a policy written by :func:`export_policy`; bad files are refused clearly.
+
+    Raises
+    ------
+    CheckpointError
+        Missing, truncated or corrupt file, another format or version, inconsistent
+        sizes, altered or non-finite weights.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"policy file {path} does not exist")
+    try:
+        blob = torch.load(path, weights_only=True, map_location="cpu")
+    except Exception as exc:  # noqa: BLE001 - any unpickling failure means unreadable
+        raise CheckpointError(
+            f"policy file {path} is unreadable (truncated or not a torch file): "
+            f"{_first_line(exc)}"
+        ) from None
+    if not isinstance(blob, dict) or blob.get("format") != POLICY_FORMAT:
+        raise CheckpointError(
+            f"{path} is not a DDPG policy file (expected format {POLICY_FORMAT!r})"
+        )
+    if blob.get("version") != POLICY_VERSION:
+        raise CheckpointError(
+            f"policy {path} has format version {blob.get('version')!r}, "
+            f"expected {POLICY_VERSION}"
+        )
+    try:
+        obs_dim, act_dim = int(blob["obs_dim"]), int(blob["act_dim"])
+        hidden = tuple(int(h) for h in blob["hidden"])
+        state = blob["state_dict"]
+        actor = Actor(obs_dim, act_dim, hidden)
+        actor.load_state_dict(state)
+    except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+        raise CheckpointError(
+            f"policy {path} does not describe a consistent actor: {_first_line(exc)}"
+        ) from None
+    if _weights_digest(state) != blob.get("sha256"):
+        raise CheckpointError(f"policy {path} is corrupt: its weights do not match their SHA-256")
+    if not all(torch.isfinite(t).all() for t in state.values()):
+        raise CheckpointError(f"policy {path} has non-finite weights")
+    return Policy(actor, dict(blob.get("metadata") or {}), path)
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0] if text else ''}"

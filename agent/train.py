@@ -1,0 +1,501 @@
+"""The training loop: any gymnasium env factory, DDPG, evaluation, checkpoints, logs.
+
+``train(env_fn, config, out_dir)`` trains :class:`agent.ddpg.DDPG` on the environments
+that ``env_fn()`` builds (Pendulum-v1 now, the Laelaps env later). The env must use
+actions in [-1, 1] (a ``Box(-1, 1, (n,))``): the actor's tanh range. An env with another
+action range is wrapped in :class:`UnitActions`, which maps [-1, 1] linearly onto it
+(Pendulum's torque in [-2, 2] N.m, for instance).
+
+Per agent step: noisy action (clipped) -> ``env.step`` -> store the transition
+(``terminated`` kept apart from ``truncated``) -> one gradient step once warmed up. Every
+``eval_interval`` steps the current actor is evaluated on ``eval_episodes``
+deterministic episodes (fixed seeds, a separate env; in a second process when
+``parallel_eval``), the best and the latest actor are exported and a checkpoint is
+written atomically. ``resume=True`` continues from the folder's checkpoint: a kill
+loses at most one evaluation interval, and a resumed run continues exactly as the
+uninterrupted run would have (bit for bit when the env can be pickled, as gymnasium's
+classic-control envs can; otherwise from a fresh episode).
+
+The run folder holds ``checkpoint.pt``, ``actor_latest.pt``, ``actor_best.pt``,
+``progress.csv``, ``tensorboard/`` and ``config.json``.
+"""
+
+from __future__ import annotations
+
+import copy
+import functools
+import json
+import math
+import os
+import pickle
+import random
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from cosim.errors import ConfigurationError
+
+from .checkpoint import (
+    CheckpointError,
+    check_compatible,
+    export_policy,
+    load_checkpoint,
+    load_policy,
+    save_checkpoint,
+)
+from .ddpg import DDPG, DDPGConfig
+from .logging import ProgressBar, RunLogger
+from .parallel import EvalResult, EvalWorker, SerialEvaluator, actor_weights, run_episodes
+
+CHECKPOINT_NAME = "checkpoint.pt"
+BEST_ACTOR_NAME = "actor_best.pt"
+LATEST_ACTOR_NAME = "actor_latest.pt"
+ENV_STATE_LIMIT_BYTES = 32 * 2**20
+CHECKPOINT_KEYS = ("kind", "agent", "loop", "config", "rng", "env", "env_rng")
+
+EnvFactory = Callable[[], gym.Env]
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Settings of the training loop (the algorithm's are in ``ddpg``).
+
+    Parameters
+    ----------
+    total_steps : int
+        Agent steps to train for (5000: the paper converged after about 2500 up the
+        ramp and 4000 down it).
+    eval_interval : int
+        Agent steps between evaluations and checkpoints (500, as the paper).
+    eval_episodes : int
+        Deterministic episodes per evaluation (2, as the paper).
+    eval_seed : int
+        Seed of the first evaluation episode; episode ``i`` uses ``eval_seed + i`` at
+        every evaluation, so evaluations compare policies on the same starts.
+    parallel_eval : bool
+        Evaluate in a second process while training continues (default True). Needs a
+        picklable ``env_fn``; the training itself is identical either way.
+    progress : bool or None
+        Progress bar on stderr; ``None``: only when stderr is a terminal.
+    tensorboard : bool
+        Write TensorBoard scalars besides the CSV.
+    save_env_state : bool
+        Try to pickle the training env into checkpoints, for a bit-exact resume
+        mid-episode (skipped silently when the env cannot be pickled or exceeds 32 MiB).
+    ddpg : DDPGConfig
+        The algorithm's settings (the paper's defaults).
+    """
+
+    total_steps: int = 5_000
+    eval_interval: int = 500
+    eval_episodes: int = 2
+    eval_seed: int = 1_000_000
+    parallel_eval: bool = True
+    progress: bool | None = None
+    tensorboard: bool = True
+    save_env_state: bool = True
+    ddpg: DDPGConfig = field(default_factory=DDPGConfig)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.ddpg, dict):
+            object.__setattr__(self, "ddpg", DDPGConfig.from_dict(self.ddpg))
+        for name in ("total_steps", "eval_interval", "eval_episodes"):
+            if int(getattr(self, name)) < 1:
+                raise ConfigurationError(
+                    f"TrainConfig.{name} must be >= 1, got {getattr(self, name)}"
+                )
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-type dictionary, for JSON and checkpoints."""
+        d = asdict(self)
+        d["ddpg"] = self.ddpg.to_dict()
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
+        """Inverse of :meth:`to_dict`; unknown keys raise a clear error."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ConfigurationError(f"TrainConfig has no setting(s) {unknown}")
+        return cls(**d)
+
+
+#: Settings that may differ between a run and its resumption.
+RESUMABLE_CHANGES = frozenset({"total_steps", "parallel_eval", "progress", "tensorboard",
+                               "save_env_state"})
+
+
+@dataclass
+class TrainResult:
+    """What :func:`train` returns.
+
+    Attributes
+    ----------
+    steps, episodes : int
+        Agent steps and finished training episodes, over all sessions of the run.
+    best_eval_reward, last_eval_reward : float
+        Mean evaluation returns (NaN before the first evaluation).
+    wall_s : float
+        Wall-clock time of this session, s.
+    steps_per_s : float
+        Agent steps of this session per wall-clock second.
+    out_dir : Path
+        The run folder.
+    agent : DDPG
+        The trained agent.
+    evaluations : list of EvalResult
+        The evaluations finished in this session.
+    """
+
+    steps: int
+    episodes: int
+    best_eval_reward: float
+    last_eval_reward: float
+    wall_s: float
+    steps_per_s: float
+    out_dir: Path
+    agent: DDPG
+    evaluations: list[EvalResult]
+
+    @property
+    def best_actor(self) -> Path:
+        return self.out_dir / BEST_ACTOR_NAME
+
+    @property
+    def latest_actor(self) -> Path:
+        return self.out_dir / LATEST_ACTOR_NAME
+
+
+# ---------------------------------------------------------------------------- envs
+class UnitActions(gym.ActionWrapper):
+    """Expose a bounded ``Box`` action space as ``[-1, 1]^n``, mapped linearly onto it.
+
+    ``a_env = low + (a + 1) (high - low) / 2``; picklable, unlike gymnasium's
+    ``RescaleAction``, so it can travel to the evaluation worker.
+    """
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        space = env.action_space
+        if not isinstance(space, gym.spaces.Box) or not space.is_bounded():
+            raise ConfigurationError(
+                f"UnitActions needs a bounded Box action space, got {space}"
+            )
+        self._low = space.low.astype(np.float64)
+        self._half = (space.high.astype(np.float64) - self._low) / 2.0
+        self.action_space = gym.spaces.Box(-1.0, 1.0, space.shape, dtype=np.float32)
+
+    def action(self, action: np.ndarray) -> np.ndarray:
+        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        return (self._low + (a + 1.0) * self._half).astype(self.env.action_space.dtype)
+
+
+def make_gym_env(env_id: str, unit_actions: bool = True, **kwargs: Any) -> gym.Env:
+    """``gymnasium.make(env_id, **kwargs)``, wrapped in :class:`UnitActions` by default."""
+    env = gym.make(env_id, **kwargs)
+    return UnitActions(env) if unit_actions else env
+
+
+def gym_env_factory(env_id: str, **kwargs: Any) -> EnvFactory:
+    """A picklable factory of :func:`make_gym_env` (for ``train`` and parallel evaluation)."""
+    return functools.partial(make_gym_env, env_id, **kwargs)
+
+
+def env_dims(env: gym.Env) -> tuple[int, int]:
+    """(obs_dim, act_dim) of an env fit for DDPG; anything else is refused clearly."""
+    obs_space, act_space = env.observation_space, env.action_space
+    if not isinstance(obs_space, gym.spaces.Box) or len(obs_space.shape) != 1:
+        raise ConfigurationError(
+            f"DDPG needs a 1-D Box observation space, got {obs_space}"
+        )
+    if not isinstance(act_space, gym.spaces.Box) or len(act_space.shape) != 1:
+        raise ConfigurationError(f"DDPG needs a 1-D Box action space, got {act_space}")
+    if not (np.all(act_space.low == -1.0) and np.all(act_space.high == 1.0)):
+        raise ConfigurationError(
+            f"DDPG acts in [-1, 1], but the env's action space is {act_space}; map the actions "
+            "in the env or wrap it: agent.train.UnitActions(env)"
+        )
+    return int(obs_space.shape[0]), int(act_space.shape[0])
+
+
+# ---------------------------------------------------------------------------- state
+def _rng_states() -> dict[str, Any]:
+    version, internal, gauss = random.getstate()
+    kind, keys, pos, has_gauss, cached = np.random.get_state()  # noqa: NPY002 (global, for envs)
+    return {
+        "python": [version, list(internal), gauss],
+        "numpy": [kind, torch.from_numpy(np.asarray(keys).astype(np.int64)), int(pos),
+                  int(has_gauss), float(cached)],
+        "torch": torch.get_rng_state(),
+    }
+
+
+def _set_rng_states(s: dict[str, Any]) -> None:
+    version, internal, gauss = s["python"]
+    random.setstate((int(version), tuple(int(x) for x in internal), gauss))
+    kind, keys, pos, has_gauss, cached = s["numpy"]
+    np.random.set_state((kind, keys.numpy().astype(np.uint32), pos, has_gauss, cached))  # noqa: NPY002
+    torch.set_rng_state(s["torch"])
+
+
+def _env_blob(env: gym.Env) -> bytes | None:
+    try:
+        blob = pickle.dumps(env)
+    except Exception:  # noqa: BLE001 - not picklable: resume from a fresh episode
+        return None
+    return blob if len(blob) <= ENV_STATE_LIMIT_BYTES else None
+
+
+def _env_rng_state(env: gym.Env) -> dict[str, Any] | None:
+    gen = getattr(env.unwrapped, "_np_random", None)
+    return gen.bit_generator.state if isinstance(gen, np.random.Generator) else None
+
+
+def _check_resumable(path: Path, saved: dict[str, Any], config: TrainConfig) -> None:
+    mine = config.to_dict()
+    diffs = [k for k in mine if k not in RESUMABLE_CHANGES and k != "ddpg"
+             and mine[k] != saved.get(k)]
+    diffs += [f"ddpg.{k}" for k, v in mine["ddpg"].items() if saved["ddpg"].get(k) != v]
+    if diffs:
+        shown = ", ".join(f"{k} ({_lookup(saved, k)!r} there, {_lookup(mine, k)!r} here)"
+                          for k in diffs)
+        raise CheckpointError(f"checkpoint {path} was written with other settings: {shown}")
+
+
+def _lookup(d: dict[str, Any], dotted: str) -> Any:
+    for part in dotted.split("."):
+        d = d.get(part) if isinstance(d, dict) else None
+    return d
+
+
+@dataclass
+class _Loop:
+    """The training loop's own state (checkpointed with the agent)."""
+
+    step: int = 0
+    episode: int = 0
+    episode_reward: float = 0.0
+    episode_length: int = 0
+    best_eval_reward: float = -math.inf
+    last_eval_reward: float = math.nan
+    wall_s: float = 0.0
+    obs: list[float] = field(default_factory=list)
+
+
+# ---------------------------------------------------------------------------- training
+def train(env_fn: EnvFactory, config: TrainConfig | None = None,
+          out_dir: str | os.PathLike = "runs/train", resume: bool = False,
+          eval_env_fn: EnvFactory | None = None) -> TrainResult:
+    """Train DDPG on ``env_fn()``'s environments.
+
+    Parameters
+    ----------
+    env_fn : callable
+        Builds a gymnasium env with a 1-D Box observation space and actions in [-1, 1];
+        called once for training and once (in the worker, when ``parallel_eval``) for
+        evaluation. Must be picklable for parallel evaluation.
+    config : TrainConfig, optional
+        Loop and algorithm settings; the paper's defaults when omitted.
+    out_dir : path-like
+        The run folder (created). A folder that already holds a checkpoint is refused
+        unless ``resume`` is true.
+    resume : bool
+        Continue from ``out_dir/checkpoint.pt``: its settings must equal ``config``'s
+        except those in :data:`RESUMABLE_CHANGES` (e.g. a larger ``total_steps``). With no
+        checkpoint there yet, training starts from scratch.
+    eval_env_fn : callable, optional
+        Factory of the evaluation env (default ``env_fn``).
+
+    Returns
+    -------
+    TrainResult
+
+    Raises
+    ------
+    CheckpointError
+        A checkpoint that is corrupt, truncated, or made for other sizes or settings.
+    ConfigurationError
+        An env whose spaces do not fit DDPG.
+    """
+    config = config or TrainConfig()
+    out = Path(out_dir)
+    ckpt_path = out / CHECKPOINT_NAME
+    if ckpt_path.exists() and not resume:
+        raise CheckpointError(
+            f"{out} already holds a training run ({CHECKPOINT_NAME}); pass resume=True to "
+            "continue it or choose another folder"
+        )
+    payload = load_checkpoint(ckpt_path) if resume and ckpt_path.exists() else None
+    if payload is not None:
+        missing = [k for k in CHECKPOINT_KEYS if k not in payload]
+        if missing or payload.get("kind") != "ddpg-training":
+            raise CheckpointError(
+                f"checkpoint {ckpt_path} is not a DDPG training checkpoint (kind "
+                f"{payload.get('kind')!r}, missing {missing})"
+            )
+    if resume and payload is None:
+        print(f"no checkpoint in {out}: starting a new run", file=sys.stderr)
+
+    torch.set_num_threads(1)
+    env = env_fn()
+    obs_dim, act_dim = env_dims(env)
+    agent = DDPG(obs_dim, act_dim, config.ddpg)
+    loop = _Loop()
+    if payload is None:
+        obs, _ = env.reset(seed=config.ddpg.seed)
+        agent.begin_episode()
+    else:
+        check_compatible(ckpt_path, payload["agent"], obs_dim, act_dim, config.ddpg.hidden)
+        _check_resumable(ckpt_path, payload["config"], config)
+        agent.load_state_dict(payload["agent"])
+        loop = _Loop(**payload["loop"])
+        env, obs = _restore_env(payload, env, loop, agent, config)
+        _set_rng_states(payload["rng"])
+        best = out / BEST_ACTOR_NAME
+        if best.exists():  # a parallel evaluation may have finished after the checkpoint
+            reward = load_policy(best).metadata.get("eval_reward", -math.inf)
+            loop.best_eval_reward = max(loop.best_eval_reward, float(reward))
+    out.mkdir(parents=True, exist_ok=True)
+    for name in (CHECKPOINT_NAME, BEST_ACTOR_NAME, LATEST_ACTOR_NAME, "progress.csv"):
+        for stale in out.glob(f".{name}.*.tmp"):   # left by a write that a kill cut short
+            stale.unlink()
+    (out / "config.json").write_text(json.dumps(config.to_dict(), indent=2) + "\n")
+
+    seeds = [config.eval_seed + i for i in range(config.eval_episodes)]
+    evaluator_cls = EvalWorker if config.parallel_eval else SerialEvaluator
+    evaluator = evaluator_cls(eval_env_fn or env_fn, obs_dim, act_dim, config.ddpg.hidden,
+                              seeds)
+    logger = RunLogger(out, resume_step=loop.step if payload else 0,
+                       tensorboard=config.tensorboard)
+    bar = ProgressBar(config.total_steps, enabled=config.progress)
+    finished: list[EvalResult] = []
+    sums = np.zeros(3)
+    n_updates, window_steps = 0, 0
+    t_start = t_window = time.perf_counter()
+    start_step, wall_before = loop.step, loop.wall_s
+
+    def window() -> dict[str, float | None]:
+        nonlocal sums, n_updates, window_steps, t_window
+        now = time.perf_counter()
+        means = sums / n_updates if n_updates else [None] * 3
+        row = {"critic_loss": means[0], "actor_loss": means[1], "q_mean": means[2],
+               "steps_per_s": window_steps / max(now - t_window, 1e-9)}
+        sums, n_updates, window_steps, t_window = np.zeros(3), 0, 0, now
+        return row
+
+    def on_evaluations(results: list[EvalResult]) -> None:
+        for res in results:
+            finished.append(res)
+            reward = res.mean_reward
+            loop.last_eval_reward = reward
+            logger.log(res.step, episode=loop.episode, eval_reward=reward)
+            if reward > loop.best_eval_reward:
+                loop.best_eval_reward = reward
+                export_policy(pending_actors[res.step], out / BEST_ACTOR_NAME,
+                              {"step": res.step, "eval_reward": reward})
+            pending_actors.pop(res.step, None)
+            bar.update(loop.step, force=True, eval=reward)
+
+    pending_actors: dict[int, Any] = {}
+    try:
+        while loop.step < config.total_steps:
+            action = agent.act(obs, explore=True)
+            next_obs, reward, terminated, truncated, _ = env.step(action)
+            agent.observe(obs, action, reward, next_obs, terminated)
+            stats = agent.step()
+            if stats is not None:
+                sums += (stats["critic_loss"], stats["actor_loss"], stats["q_mean"])
+                n_updates += 1
+            loop.step += 1
+            window_steps += 1
+            loop.episode_reward += float(reward)
+            loop.episode_length += 1
+            if terminated or truncated:
+                loop.episode += 1
+                logger.log(loop.step, episode=loop.episode,
+                           episode_reward=loop.episode_reward, **window())
+                bar.update(loop.step, ep_reward=loop.episode_reward)
+                loop.episode_reward, loop.episode_length = 0.0, 0
+                obs, _ = env.reset()
+                agent.begin_episode()
+            else:
+                obs = next_obs
+            if loop.step % config.eval_interval == 0 or loop.step == config.total_steps:
+                pending_actors[loop.step] = _actor_copy(agent)
+                evaluator.submit(loop.step, actor_weights(agent.actor))
+                loop.obs = np.asarray(obs, dtype=np.float64).tolist()
+                loop.wall_s = wall_before + time.perf_counter() - t_start
+                _checkpoint(ckpt_path, agent, loop, config, env, out)
+            on_evaluations(evaluator.poll())
+            bar.update(loop.step)
+        on_evaluations(evaluator.drain())
+    finally:
+        evaluator.close()
+        logger.close()
+        bar.close()
+    wall = time.perf_counter() - t_start
+    steps = loop.step - start_step
+    return TrainResult(loop.step, loop.episode, loop.best_eval_reward, loop.last_eval_reward,
+                       wall, steps / max(wall, 1e-9), out, agent, finished)
+
+
+def _actor_copy(agent: DDPG) -> Any:
+    return copy.deepcopy(agent.actor)
+
+
+def _restore_env(payload: dict[str, Any], env: gym.Env, loop: _Loop, agent: DDPG,
+                 config: TrainConfig) -> tuple[gym.Env, np.ndarray]:
+    """The env and observation to continue from, as the checkpoint allows."""
+    if isinstance(payload.get("env"), bytes):
+        env.close()
+        return pickle.loads(payload["env"]), np.asarray(loop.obs, dtype=np.float32)
+    # Not picklable: start a fresh episode, seeded from the run's seed and step, then
+    # continue the env's saved random stream where it can be restored.
+    obs, _ = env.reset(seed=config.ddpg.seed * 1_000_003 + loop.step)
+    state = payload.get("env_rng")
+    gen = getattr(env.unwrapped, "_np_random", None)
+    if state is not None and isinstance(gen, np.random.Generator):
+        gen.bit_generator.state = state
+    agent.begin_episode()
+    loop.episode_reward, loop.episode_length = 0.0, 0
+    return env, obs
+
+
+def _checkpoint(path: Path, agent: DDPG, loop: _Loop, config: TrainConfig, env: gym.Env,
+                out: Path) -> None:
+    env_blob = _env_blob(env) if config.save_env_state else None
+    payload = {
+        "kind": "ddpg-training",
+        "agent": agent.state_dict(),
+        "loop": asdict(loop),
+        "config": config.to_dict(),
+        "rng": _rng_states(),
+        "env": env_blob,
+        "env_rng": _env_rng_state(env),
+    }
+    save_checkpoint(path, payload)
+    export_policy(agent.actor, out / LATEST_ACTOR_NAME,
+                  {"step": loop.step, "best_eval_reward": loop.best_eval_reward})
+
+
+def evaluate_policy_file(policy_path: str | os.PathLike, env_fn: EnvFactory, episodes: int = 10,
+                         seed: int = 0) -> list[float]:
+    """Returns of ``episodes`` deterministic episodes (seeds ``seed + i``) of a saved policy."""
+    policy = load_policy(policy_path)
+    env = env_fn()
+    try:
+        return [r.reward for r in run_episodes(env, policy, [seed + i for i in range(episodes)])]
+    finally:
+        env.close()
+
+
+__all__ = ["TrainConfig", "TrainResult", "UnitActions", "evaluate_policy_file", "gym_env_factory",
+           "make_gym_env", "train"]
