@@ -1,0 +1,50 @@
+"""`laelaps train` and `laelaps evaluate` end to end on the real (reduced) robot task, briefly."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from laelaps.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+TASK = str(ROOT / "scenarios" / "ramp_up_10.toml")
+
+
+def last_line(capsys) -> Path:
+    return Path(capsys.readouterr().out.strip().splitlines()[-1])
+
+
+def test_evaluate_baseline_writes_evaluation_json(tmp_path, capsys):
+    code = main(["evaluate", "baseline", TASK, "--episodes", "1", "--time-limit", "1",
+                 "--out", str(tmp_path)])
+    assert code == 0
+    report = json.loads((last_line(capsys) / "evaluation.json").read_text())
+    assert report["episodes"] == 1 and 0.0 <= report["success_rate"] <= 1.0
+    ep = report["episode"][0]
+    assert ep["reason"] == "time limit" and ep["sim_time"] == pytest.approx(1.0)
+    assert 0.0 < ep["max_torque"] <= 50.0 + 1e-9  # the controller's torque limit
+    assert ep["final_z"] > 0.3  # still standing after a second of trotting
+
+
+def test_train_then_evaluate_the_exported_actor(tmp_path, capsys):
+    out = tmp_path / "train"
+    code = main(["train", TASK, "--steps", "2", "--eval-interval", "2", "--serial",
+                 "--time-limit", "1", "--out", str(out)])
+    assert code == 0 and last_line(capsys) == out.resolve()
+    assert (out / "checkpoint.pt").is_file() and (out / "actor_latest.pt").is_file()
+    code = main(["evaluate", str(out / "actor_latest.pt"), TASK, "--episodes", "1",
+                 "--time-limit", "1", "--out", str(tmp_path)])
+    assert code == 0
+    report = json.loads((last_line(capsys) / "evaluation.json").read_text())
+    assert report["policy"].endswith("actor_latest.pt")
+
+
+def test_bad_policy_file_is_one_line_error(tmp_path, capsys):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a policy")
+    assert main(["evaluate", str(bad), TASK, "--episodes", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("laelaps: error:") and "bad.pt" in err[0]
