@@ -1,0 +1,182 @@
+"""Plant speed: wall seconds per simulated second, plant + controller.
+
+Cases: the full and the reduced plant with the LaelapsController through the master
+(Gauss-Seidel, 1 ms), on flat ground and on the 10 deg ramp, and the same full model
+stepped monolithically: one Exudyn ``SolveDynamic`` over the whole run, the controller
+called from Exudyn's pre-step function every 1 ms. Open-loop trot (fixed ellipse
+centres), from the reference start pose.
+
+Usage::
+
+    python -m benchmarks.bench_plant [--seconds 2.0] [--only full-flat,reduced-flat] \
+        [--option internal_step=0.001 ...]
+
+Targets (issue 4): full <= 1.0 s/s, reduced <= 0.2 s/s, master / monolithic <= 1.10.
+The CPU column (process time) is less disturbed by other work on a shared machine; use
+it to compare settings.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import time
+
+import exudyn as exu
+
+from controller import LaelapsController
+from cosim.master import Master, matching_connections
+from plant import LaelapsPlant
+from plant.laelaps import LEGS
+
+STEP = 1.0e-3
+CENTRES = (0.0, -0.525)
+
+CASES = {
+    "full-flat": dict(terrain="flat"),
+    "full-ramp10": dict(terrain="ramp", ramp_angle_deg=10.0, start_x=0.3),
+    "reduced-flat": dict(terrain="flat", reduced=True),
+    "reduced-ramp10": dict(terrain="ramp", ramp_angle_deg=10.0, start_x=0.3, reduced=True),
+    "monolithic-full-flat": dict(terrain="flat"),
+    "monolithic-full-ramp10": dict(terrain="ramp", ramp_angle_deg=10.0, start_x=0.3),
+}
+
+
+def through_master(options: dict, seconds: float) -> tuple[float, float, float, int, int]:
+    """Wall and CPU s per simulated s, final body x, Newton iterations, Jacobians."""
+    plant = LaelapsPlant(**options)
+    comps = {"plant": plant, "controller": LaelapsController()}
+    conns = (matching_connections(comps, "controller", "plant")
+             + matching_connections(comps, "plant", "controller"))
+    master = Master(comps, conns, step_size=STEP)
+    for leg in LEGS:
+        master.set(f"controller.{leg}.toe.xc", CENTRES[0])
+        master.set(f"controller.{leg}.toe.yc", CENTRES[1])
+    master.initialize(0.0)
+    began, cpu = time.perf_counter(), time.process_time()
+    master.run(seconds)
+    wall, cpu = time.perf_counter() - began, time.process_time() - cpu
+    it = plant._solver.solver.it
+    return (wall / seconds, cpu / seconds, master.get("plant.body.x"), it.newtonStepsCount,
+            it.newtonJacobiCount)
+
+
+def monolithic(options: dict, seconds: float) -> tuple[float, float, float, int, int]:
+    """The same model in one SolveDynamic, the controller in the pre-step function."""
+    plant = LaelapsPlant(**options)
+    ctrl = LaelapsController()
+    for c in (plant, ctrl):
+        c.setup_experiment(0.0)
+        c.enter_initialization_mode()
+    for leg in LEGS:
+        ctrl.set(f"{leg}.toe.xc", CENTRES[0])
+        ctrl.set(f"{leg}.toe.yc", CENTRES[1])
+    plant.exit_initialization_mode()
+    ctrl.exit_initialization_mode()
+    measured = [f"{leg}.{j}.{q}" for leg in LEGS for j in ("hip", "knee")
+                for q in ("angle", "velocity")]
+    p_refs = [plant.value_reference(n) for n in measured]
+    c_refs = [ctrl.value_reference(n) for n in measured]
+    torques = [f"{leg}.{j}.torque" for leg in LEGS for j in ("hip", "knee")]
+    ct_refs = [ctrl.value_reference(n) for n in torques]
+    state = {"k": 0}
+
+    def pre_step(mbs, t):
+        k = state["k"]
+        if t >= k * STEP - 1e-9:  # a communication point: sample, control, hold
+            plant._write_outputs()
+            ctrl.set_real(c_refs, plant.get_real(p_refs))
+            ctrl.do_step(k * STEP, STEP)
+            plant._command(ctrl.get_real(ct_refs))
+            state["k"] = k + 1
+        return True
+
+    mbs = plant.mbs
+    mbs.SetPreStepUserFunction(pre_step)
+    settings = plant._solver.settings
+    ti = settings.timeIntegration
+    ti.startTime = 0.0
+    ti.endTime = seconds
+    ti.numberOfSteps = int(round(seconds / plant.solver_options.internal_step))
+    ti.generalizedAlpha.computeInitialAccelerations = True
+    began, cpu = time.perf_counter(), time.process_time()
+    solver = exu.MainSolverImplicitSecondOrder()
+    solver.SolveSystem(mbs, settings)
+    wall, cpu = time.perf_counter() - began, time.process_time() - cpu
+    plant._write_outputs()
+    return (wall / seconds, cpu / seconds, plant.get("body.x"), solver.it.newtonStepsCount,
+            solver.it.newtonJacobiCount)
+
+
+def compare_reduced(seconds: float, terrain: dict) -> None:
+    """How far the reduced plant departs from the full one on the same open-loop trot."""
+    import numpy as np
+
+    runs = {}
+    for reduced in (False, True):
+        plant = LaelapsPlant(**terrain, reduced=reduced)
+        comps = {"plant": plant, "controller": LaelapsController()}
+        conns = (matching_connections(comps, "controller", "plant")
+                 + matching_connections(comps, "plant", "controller"))
+        master = Master(comps, conns, step_size=STEP)
+        for leg in LEGS:
+            master.set(f"controller.{leg}.toe.xc", CENTRES[0])
+            master.set(f"controller.{leg}.toe.yc", CENTRES[1])
+        rec = master.add_recorder(["plant.body.*", "plant.*.toe.contact_force"])
+        master.initialize(0.0)
+        began = time.perf_counter()
+        master.run(seconds)
+        runs[reduced] = (rec.arrays(), (time.perf_counter() - began) / seconds)
+    (full, w_full), (red, w_red) = runs[False], runs[True]
+    print(f"{seconds:g} s open-loop trot, {terrain}: full {w_full:.2f} s/s, "
+          f"reduced {w_red:.2f} s/s")
+    print(f"{'signal':28s} {'full end':>10s} {'reduced end':>12s} {'max |diff|':>11s} "
+          f"{'rms diff':>9s}")
+    names = ["plant.body.x", "plant.body.y", "plant.body.z", "plant.body.roll",
+             "plant.body.pitch", "plant.body.yaw"]
+    for n in names:
+        d = red[n] - full[n]
+        print(f"{n:28s} {full[n][-1]:10.4f} {red[n][-1]:12.4f} {np.max(np.abs(d)):11.4f} "
+              f"{np.sqrt(np.mean(d * d)):9.4f}")
+    for leg in LEGS:
+        n = f"plant.{leg}.toe.contact_force"
+        print(f"{n:28s} mean {full[n].mean():7.1f} / {red[n].mean():7.1f} N, "
+              f"peak {full[n].max():7.1f} / {red[n].max():7.1f} N, "
+              f"stance {np.mean(full[n] > 0):.2f} / {np.mean(red[n] > 0):.2f}")
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=2.0, help="simulated s per case")
+    parser.add_argument("--only", default="", help="comma-separated case names")
+    parser.add_argument("--compare", action="store_true",
+                        help="compare reduced and full plant on the same trot instead")
+    parser.add_argument("--option", action="append", default=[],
+                        help="plant option NAME=VALUE for every case (Python literal)")
+    args = parser.parse_args(argv)
+    extra = {}
+    for item in args.option:
+        key, _, value = item.partition("=")
+        extra[key] = ast.literal_eval(value)
+    if args.compare:
+        compare_reduced(args.seconds, {**CASES["full-flat"], **extra})
+        return
+    names = [n for n in args.only.split(",") if n] or list(CASES)
+    print(f"{'case':26s} {'wall s / sim s':>14s} {'CPU s / sim s':>13s} {'body x [m]':>11s} "
+          f"{'Newton its':>11s} {'Jacobians':>10s}")
+    results = {}
+    for name in names:
+        opts = {**CASES[name], **extra}
+        run = monolithic if name.startswith("monolithic") else through_master
+        rate, cpu, x, its, jacs = run(opts, args.seconds)
+        results[name] = (rate, cpu)
+        print(f"{name:26s} {rate:14.3f} {cpu:13.3f} {x:11.3f} {its:11d} {jacs:10d}", flush=True)
+    for terrain in ("flat", "ramp10"):
+        a, b = results.get(f"full-{terrain}"), results.get(f"monolithic-full-{terrain}")
+        if a and b:
+            print(f"master / monolithic ({terrain}): wall {a[0] / b[0]:.3f}, "
+                  f"CPU {a[1] / b[1]:.3f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,656 @@
+"""The whole Laelaps II on its terrain, as a co-simulation component (``LaelapsPlant``)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import exudyn as exu
+import exudyn.utilities as eu
+import numpy as np
+
+from cosim.component import Component, real
+from cosim.errors import ConfigurationError, StepFailed
+
+from .actuator import applied_torque
+from .engine import IncrementalSolver, SolverOptions, StepError
+from .laelaps import GRAVITY, LEGS, LaelapsParameters, leg_forward_kinematics
+from .leg import LegHandles, LegOptions, build_leg, rot_link
+from .terrain import Terrain, make_terrain
+
+OVT = exu.OutputVariableType
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two 3-vectors (numpy's general version costs ~40 us a call)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
+def euler_zyx(R: np.ndarray) -> tuple[float, float, float]:
+    """Roll, pitch, yaw (rad), intrinsic z-y-x, of a body-to-world rotation matrix."""
+    yaw = math.atan2(R[1, 0], R[0, 0])
+    pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
+    roll = math.atan2(R[2, 1], R[2, 2])
+    return roll, pitch, yaw
+
+
+def leg_variables(legs: Sequence[str]) -> list:
+    """Per-leg variables (contract names and units), in declaration order."""
+    v = []
+    for leg in legs:
+        for joint in ("hip", "knee"):
+            v.append(real(f"{leg}.{joint}.torque", "input", 0.0, "N.m",
+                          f"{leg} {joint} motor torque command (positive drives the angle +)"))
+    for leg in legs:
+        for joint in ("hip", "knee"):
+            v.append(real(f"{leg}.{joint}.angle", "output", 0.0, "rad",
+                          f"{leg} {joint} motor angle (controller IK convention)"))
+            v.append(real(f"{leg}.{joint}.velocity", "output", 0.0, "rad/s",
+                          f"{leg} {joint} motor speed"))
+        v.append(real(f"{leg}.toe.x", "output", 0.0, "m", f"{leg} toe x in the leg plane"))
+        v.append(real(f"{leg}.toe.y", "output", 0.0, "m", f"{leg} toe y in the leg plane"))
+        v.append(real(f"{leg}.toe.contact_force", "output", 0.0, "N",
+                      f"{leg} normal contact force on the toe"))
+        v.append(real(f"{leg}.spring.extension", "output", 0.0, "m",
+                      f"{leg} tendon spring extension"))
+    return v
+
+
+def local_variables(legs: Sequence[str]) -> list:
+    """Per-leg diagnostics (local causality): applied torques and ankle angle."""
+    v = []
+    for leg in legs:
+        for joint in ("hip", "knee"):
+            v.append(real(f"{leg}.{joint}.torque_applied", "local", 0.0, "N.m",
+                          f"{leg} {joint} torque after saturation and the speed limit"))
+        v.append(real(f"{leg}.ankle.angle", "local", 0.0, "rad",
+                      f"{leg} foot rotation from rest about the ankle (toe forward +)"))
+    return v
+
+
+def body_variables() -> list:
+    """The trunk's outputs (contract names and units)."""
+    v = []
+    for name, unit, what in (("x", "m", "CoM x, world"), ("y", "m", "CoM y, world"),
+                             ("z", "m", "CoM z, world"), ("roll", "rad", "roll (z-y-x)"),
+                             ("pitch", "rad", "pitch (z-y-x)"), ("yaw", "rad", "yaw (z-y-x)"),
+                             ("wx", "rad/s", "angular velocity x, body frame"),
+                             ("wy", "rad/s", "angular velocity y, body frame"),
+                             ("wz", "rad/s", "angular velocity z, body frame"),
+                             ("vx", "m/s", "CoM velocity x, world"),
+                             ("vy", "m/s", "CoM velocity y, world"),
+                             ("vz", "m/s", "CoM velocity z, world")):
+        v.append(real(f"body.{name}", "output", 0.0, unit, f"body {what}"))
+    return v
+
+
+class ExudynLegged(Component):
+    """Shared machinery of the robot and the rig: options, solver, stepping, outputs.
+
+    Subclasses build the model in ``_build`` and read the base body in ``_base_outputs``.
+    """
+
+    _legs: tuple[str, ...] = LEGS
+
+    def __init__(self, *, terrain: str | Terrain = "flat", ramp_angle_deg: float = 10.0,
+                 ramp_angles_deg: Sequence[float] | None = None, ramp_start: float = 0.6,
+                 reduced: bool = False, friction: float | None = None,
+                 contact_stiffness: float | None = None, contact_damping: float | None = None,
+                 friction_zone: float | None = None, spring_damping: float = 100.0,
+                 spring_preload: float = 0.0, stop_stiffness: float = 2.0e5,
+                 rotor_inertia: bool = False, motor_limits: bool = True,
+                 symbolic_tendon: bool = True,
+                 internal_step: float = 5.0e-4, spectral_radius: float = 0.8,
+                 modified_newton: bool = True, sparse: bool = True, threads: int = 1,
+                 newton_contractivity: float = 0.5, newton_modified_iterations: int = 8,
+                 newton_tolerance: float = 1.0e-8, loads_jacobian: bool = True,
+                 gravity: float = GRAVITY, start_hip: float | None = None,
+                 start_knee: float | None = None, start_height: float = 0.0,
+                 contact_model: str = "pairs", start_x: float = 0.0,
+                 params: LaelapsParameters | None = None, name: str | None = None) -> None:
+        self.start_x = float(start_x)
+        self.terrain_kind = terrain if isinstance(terrain, str) else "custom"
+        self.ramp_angle_deg = float(ramp_angle_deg)
+        self.ramp_angles_deg = list(ramp_angles_deg) if ramp_angles_deg else None
+        self.params = params or LaelapsParameters()
+        if contact_model not in ("pairs", "general"):
+            raise ConfigurationError(
+                f"contact_model must be 'pairs' or 'general', got {contact_model!r}")
+        self.contact_model = contact_model
+        c = self.params.contact
+        self.friction = c.friction if friction is None else float(friction)
+        self.contact_stiffness = c.stiffness if contact_stiffness is None else float(
+            contact_stiffness)
+        self.contact_damping = c.damping if contact_damping is None else float(contact_damping)
+        self.friction_zone = c.friction_zone if friction_zone is None else float(friction_zone)
+        for label, value in (("friction", self.friction), ("contact_damping",
+                                                           self.contact_damping),
+                             ("spring_damping", spring_damping),
+                             ("spring_preload", spring_preload), ("start_height", start_height)):
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ConfigurationError(f"{label} must be a finite number >= 0, got {value}")
+        for label, value in (("contact_stiffness", self.contact_stiffness),
+                             ("friction_zone", self.friction_zone),
+                             ("stop_stiffness", stop_stiffness), ("gravity", gravity)):
+            if not (math.isfinite(value) and value > 0.0):
+                raise ConfigurationError(f"{label} must be a finite number > 0, got {value}")
+        self.terrain = terrain if isinstance(terrain, Terrain) else make_terrain(
+            str(terrain), float(ramp_angle_deg), ramp_angles_deg, float(ramp_start))
+        self.leg_options = LegOptions(reduced=bool(reduced), spring_damping=float(spring_damping),
+                                      spring_preload=float(spring_preload),
+                                      stop_stiffness=float(stop_stiffness),
+                                      rotor_inertia=bool(rotor_inertia),
+                                      symbolic=bool(symbolic_tendon))
+        self.reduced = bool(reduced)
+        self.motor_limits = bool(motor_limits)
+        self.solver_options = SolverOptions(internal_step=float(internal_step),
+                                            spectral_radius=float(spectral_radius),
+                                            modified_newton=bool(modified_newton),
+                                            sparse=bool(sparse), threads=int(threads),
+                                            modified_newton_contractivity=float(
+                                                newton_contractivity),
+                                            max_modified_newton_iterations=int(
+                                                newton_modified_iterations),
+                                            newton_tolerance=float(newton_tolerance),
+                                            loads_jacobian=bool(loads_jacobian))
+        self.solver_options.check()
+        self.gravity = float(gravity)
+        self.start_hip = self.params.start.hip if start_hip is None else float(start_hip)
+        self.start_knee = self.params.start.knee if start_knee is None else float(start_knee)
+        self.start_height = float(start_height)
+        super().__init__(self._variables(), model_name=name or type(self).__name__,
+                         description="Laelaps II multibody model (Exudyn)")
+        a = self.params.actuator
+        n = len(self._legs)
+        self._torque_limit = np.tile([a.hip_torque_limit, a.knee_torque_limit], n)
+        self._speed_limit = np.tile([a.hip_speed_limit, a.knee_speed_limit], n)
+        self._in_refs = np.array([self._ref[f"{leg}.{j}.torque"] for leg in self._legs
+                                  for j in ("hip", "knee")])
+        self._vel_refs = np.array([self._ref[f"{leg}.{j}.velocity"] for leg in self._legs
+                                   for j in ("hip", "knee")])
+        self._applied_refs = np.array([self._ref[f"{leg}.{j}.torque_applied"]
+                                       for leg in self._legs for j in ("hip", "knee")])
+        self._build_system()
+
+    # ------------------------------------------------------------------ model
+    def _build_system(self) -> None:
+        self.SC = exu.SystemContainer()
+        self.mbs = self.SC.AddSystem()
+        self.ground = self.mbs.CreateGround(show=False)
+        self.legs: dict[str, LegHandles] = {}
+        self._bodies: list[int] = []
+        self._build()
+        self._add_contact()
+        self.mbs.Assemble()
+        sd = self.mbs.systemData
+        self._ltg = {b: np.asarray(sd.GetNodeLTGODE2(self.mbs.GetObject(b)["nodeNumber"]))
+                     for b in self._bodies}
+        self._q_ref = np.asarray(sd.GetODE2Coordinates(
+            configuration=exu.ConfigurationType.Reference))
+        self._solver = IncrementalSolver(self.mbs, self.solver_options)
+        self._initial_state = [np.array(v, copy=True)
+                               for v in self.mbs.systemData.GetSystemState()]
+        self._fk_check()
+
+    def _build(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _variables(self) -> list:
+        return leg_variables(self._legs) + body_variables() + local_variables(self._legs)
+
+    def _add_leg(self, leg: str, base: int, base_position: np.ndarray, base_rotation: np.ndarray,
+                 hip_local: np.ndarray, arm_local: np.ndarray) -> LegHandles:
+        handles = build_leg(self.mbs, leg, base, base_position, base_rotation, hip_local,
+                            arm_local, self.start_hip, self.start_knee, self.params.leg,
+                            self.params.actuator, self.leg_options,
+                            np.array([0.0, 0.0, -self.gravity]))
+        self.legs[leg] = handles
+        return handles
+
+    def _start_height(self) -> float:
+        """Hip-axis height above the ground for the start pose (toe spheres touching), m."""
+        _, y = leg_forward_kinematics(self.start_hip, self.start_knee, self.params.leg)
+        return -y + self.params.leg.toe_radius + self.start_height
+
+    def _add_contact(self) -> None:
+        if self.contact_model == "pairs":
+            self._add_contact_pairs()
+            return
+        gc = self.mbs.AddGeneralContact()
+        gc.verboseMode = 0
+        gc.frictionProportionalZone = self.friction_zone
+        gc.excludeDuplicatedTrigSphereContactPoints = True
+        gc.keepContactWhilePenetrating = True
+        gc.SetFrictionPairings(np.array([[self.friction]]))
+        points, triangles = self.terrain.mesh()
+        pts = np.array(points)
+        lo = pts.min(axis=0) - np.array([0.5, 0.5, 1.0])
+        hi = pts.max(axis=0) + np.array([0.5, 0.5, 2.0])
+        gc.SetSearchTreeCellSize(numberOfCells=[max(2, len(self.terrain.x)), 2, 1])
+        gc.SetSearchTreeBox(lo.tolist(), hi.tolist())
+        mg = self.mbs.AddMarker(eu.MarkerBodyRigid(bodyNumber=self.ground,
+                                                   localPosition=[0.0, 0.0, 0.0]))
+        # Exudyn puts the two stiffnesses in series and the two dampers in parallel:
+        # give each side twice the stiffness and half the damping of the contact
+        k_side, d_side = 2.0 * self.contact_stiffness, 0.5 * self.contact_damping
+        gc.AddTrianglesRigidBodyBased(rigidBodyMarkerIndex=mg,
+                                      contactStiffness=k_side, contactDamping=d_side,
+                                      frictionMaterialIndex=0, pointList=points,
+                                      triangleList=triangles, staticTriangles=True)
+        r = self.params.leg.toe_radius
+        for h in self.legs.values():
+            gc.AddSphereWithMarker(h.toe_marker, radius=r, contactStiffness=k_side,
+                                   contactDamping=d_side, frictionMaterialIndex=0)
+        self.contact = gc
+
+    def _add_contact_pairs(self) -> None:
+        """One ObjectContactSphereTriangle per toe and ground triangle (faces, chosen edges)."""
+        points, triangles, edges = self.terrain.mesh_with_edges()
+        mg = self.mbs.AddMarker(eu.MarkerBodyRigid(bodyNumber=self.ground,
+                                                   localPosition=[0.0, 0.0, 0.0]))
+        r = self.params.leg.toe_radius
+        self.contact = []
+        for h in self.legs.values():
+            for tri, flags in zip(triangles, edges, strict=True):
+                node = self.mbs.AddNode(eu.NodeGenericData(initialCoordinates=[1.0, 0.0, 0.0, 0.0],
+                                                           numberOfDataCoordinates=4))
+                obj = self.mbs.AddObject(eu.ObjectContactSphereTriangle(
+                    markerNumbers=[h.toe_marker, mg], nodeNumber=node, sphereRadius=r,
+                    trianglePoints=exu.Vector3DList([points[i] for i in tri]), includeEdges=flags,
+                    dynamicFriction=self.friction, frictionProportionalZone=self.friction_zone,
+                    contactStiffness=self.contact_stiffness, contactDamping=self.contact_damping))
+                self.contact.append(obj)
+
+    def _fk_check(self) -> None:
+        """The built leg must put the toe where the closed-form kinematics says."""
+        for leg in self.legs:
+            x, y = self.toe_in_leg_plane(leg)
+            xe, ye = leg_forward_kinematics(self.start_hip, self.start_knee, self.params.leg)
+            if abs(x - xe) > 1e-9 or abs(y - ye) > 1e-9:  # pragma: no cover - a model bug
+                raise RuntimeError(f"{leg}: built toe ({x}, {y}) differs from FK ({xe}, {ye})")
+
+    # ------------------------------------------------------------------ reading
+    def _rot(self, body: int) -> np.ndarray:
+        return np.asarray(self.mbs.GetObjectOutputBody(body, OVT.RotationMatrix,
+                                                       localPosition=[0.0, 0.0, 0.0])).reshape(3, 3)
+
+    def _omega(self, body: int) -> np.ndarray:
+        return np.asarray(self.mbs.GetObjectOutputBody(body, OVT.AngularVelocity,
+                                                       localPosition=[0.0, 0.0, 0.0]))
+
+    def _pos(self, body: int, local: Sequence[float] = (0.0, 0.0, 0.0)) -> np.ndarray:
+        return np.asarray(self.mbs.GetObjectOutputBody(body, OVT.Position,
+                                                       localPosition=list(local)))
+
+    def _vel(self, body: int, local: Sequence[float] = (0.0, 0.0, 0.0)) -> np.ndarray:
+        return np.asarray(self.mbs.GetObjectOutputBody(body, OVT.Velocity,
+                                                       localPosition=list(local)))
+
+    def _frames(self) -> dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+        """Position, rotation, velocity and angular velocity (world) of every body's frame.
+
+        Read from the coordinate vectors in one go (Euler-parameter nodes), instead of one
+        Exudyn output call per quantity.
+        """
+        sd = self.mbs.systemData
+        q = self._q_ref + np.asarray(sd.GetODE2Coordinates())
+        qt = np.asarray(sd.GetODE2Coordinates_t())
+        out = {}
+        for b, idx in self._ltg.items():
+            x, e, v, et = q[idx[:3]], q[idx[3:7]], qt[idx[:3]], qt[idx[3:7]]
+            e0, e1, e2, e3 = e
+            R = np.array([
+                [e0 * e0 + e1 * e1 - e2 * e2 - e3 * e3, 2 * (e1 * e2 - e0 * e3),
+                 2 * (e1 * e3 + e0 * e2)],
+                [2 * (e1 * e2 + e0 * e3), e0 * e0 - e1 * e1 + e2 * e2 - e3 * e3,
+                 2 * (e2 * e3 - e0 * e1)],
+                [2 * (e1 * e3 - e0 * e2), 2 * (e2 * e3 + e0 * e1),
+                 e0 * e0 - e1 * e1 - e2 * e2 + e3 * e3]])
+            G = np.array([[-e1, e0, -e3, e2], [-e2, e3, e0, -e1], [-e3, -e2, e1, e0]])
+            out[b] = (x, R, v, 2.0 * G @ et)
+        return out
+
+    @staticmethod
+    def _link_angle(R_base: np.ndarray, R_link: np.ndarray) -> float:
+        m = R_base.T @ R_link @ rot_link(0.0).T
+        return math.atan2(-m[0, 2], m[0, 0])
+
+    def toe_in_leg_plane(self, leg: str) -> tuple[float, float]:
+        """Toe of ``leg`` in its leg-plane frame (hip axis origin, x forward, y up), m."""
+        h = self.legs[leg]
+        base = self._base_body()
+        R = self._rot(base)
+        hip_world = self._pos(base, h.hip_local)
+        d = R.T @ (self._pos(h.toe_body, h.toe_local) - hip_world)
+        return float(d[0]), float(d[2])
+
+    def _base_body(self) -> int:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _write_outputs(self) -> None:
+        v = self._values
+        ref = self._ref
+        f = self._frames()
+        self._frame_cache = f
+        base = self._base_body()
+        p_b, R, _, w_base = f[base]
+        lateral = R[:, 1]
+        lp = self.params.leg
+        terrain = self.terrain
+        for leg, h in self.legs.items():
+            _, R_f, _, w_f = f[h.femur]
+            _, R_k, _, w_k = f[h.knee_body]
+            v[ref[f"{leg}.hip.angle"]] = self._link_angle(R, R_f)
+            v[ref[f"{leg}.knee.angle"]] = self._link_angle(R, R_k) + h.knee_offset
+            v[ref[f"{leg}.hip.velocity"]] = float(np.dot(w_base - w_f, lateral))
+            v[ref[f"{leg}.knee.velocity"]] = float(np.dot(w_base - w_k, lateral))
+            p_t, R_t, v_t, w_t = f[h.toe_body]
+            arm = R_t @ h.toe_local
+            toe = p_t + arm
+            d = R.T @ (toe - (p_b + R @ h.hip_local))
+            v[ref[f"{leg}.toe.x"]] = d[0]
+            v[ref[f"{leg}.toe.y"]] = d[2]
+            gap = terrain.signed_distance(toe) - lp.toe_radius
+            if gap < 0.0:
+                rate = float(np.dot(v_t + cross(w_t, arm), terrain.normal(float(toe[0]))))
+                fn = max(0.0, -self.contact_stiffness * gap - self.contact_damping * rate)
+            else:
+                fn = 0.0
+            v[ref[f"{leg}.toe.contact_force"]] = fn
+            if h.spring is not None:
+                p_a, R_a, _, _ = f[h.tibia]
+                p_o, R_o, _, _ = f[h.foot]
+                length = float(np.linalg.norm(
+                    p_o + R_o @ h.spring_foot_local - p_a - R_a @ h.spring_tibia_local))
+                v[ref[f"{leg}.spring.extension"]] = length - lp.spring_free_length
+                v[ref[f"{leg}.ankle.angle"]] = (self._link_angle(R, R_o)
+                                                - self._link_angle(R, R_a) - lp.foot_angle)
+        self._base_outputs(R, w_base)
+
+    def _base_outputs(self, R: np.ndarray, w: np.ndarray) -> None:  # pragma: no cover
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ stepping
+    def _on_exit_initialization(self) -> None:
+        self._apply_torques(np.zeros(len(self._in_refs)))
+        try:
+            self._solver.initialize(self.start_time)
+        except StepError as exc:
+            raise StepFailed(self.instance_name, self.start_time, str(exc)) from exc
+        self._write_outputs()
+
+    def _command(self, command: np.ndarray) -> None:
+        """Motor model (saturation, speed limit) on the commanded torques, then apply them."""
+        if self.motor_limits:
+            a = self.params.actuator
+            tau = applied_torque(command, self._values[self._vel_refs], self._torque_limit,
+                                 self._speed_limit, a.speed_band)
+        else:
+            tau = np.asarray(command, dtype=float)
+        self._values[self._applied_refs] = tau
+        self._apply_torques(tau)
+
+    def _apply_torques(self, tau: np.ndarray) -> None:
+        """Set the motor loads: the torque on each driven link and its reaction on the base."""
+        mbs = self.mbs
+        reaction = 0.0
+        for i, h in enumerate(self.legs.values()):
+            th, tk = float(tau[2 * i]), float(tau[2 * i + 1])
+            mbs.SetLoadParameter(h.hip_load, "loadVector", [0.0, 0.0, th])
+            mbs.SetLoadParameter(h.knee_load, "loadVector", [0.0, 0.0, tk])
+            reaction += th + tk
+        mbs.SetLoadParameter(self._base_load, "loadVector", [0.0, reaction, 0.0])
+
+    def _on_do_step(self, current_time: float, step_size: float) -> None:
+        command = self._values[self._in_refs]
+        if not np.all(np.isfinite(command)):
+            bad = self.model_description.by_reference(
+                int(self._in_refs[~np.isfinite(command)][0])).name
+            raise StepFailed(self.instance_name, current_time, f"input {bad} is not finite")
+        self._command(command)
+        try:
+            self._solver.advance(current_time + step_size)
+        except StepError as exc:
+            raise StepFailed(self.instance_name, current_time, str(exc)) from exc
+        q = self.mbs.systemData.GetODE2Coordinates()
+        if not np.all(np.isfinite(q)):
+            raise StepFailed(self.instance_name, current_time, "the state became NaN or inf")
+        self._write_outputs()
+        self._check_ground(current_time)
+
+    def _check_ground(self, t: float) -> None:
+        f = self._frame_cache
+        p = f[self._base_body()][0]
+        if self.terrain.signed_distance(p) < 0.0:
+            raise StepFailed(self.instance_name, t,
+                             f"the body went below the ground (z = {p[2]:.3f} m at x = "
+                             f"{p[0]:.3f} m)")
+        r = self.params.leg.toe_radius
+        for leg, h in self.legs.items():
+            x, R, _, _ = f[h.toe_body]
+            gap = self.terrain.signed_distance(x + R @ h.toe_local) - r
+            if gap < -0.5 * r:
+                raise StepFailed(self.instance_name, t,
+                                 f"{leg} toe sank {-gap * 1000:.1f} mm into the ground")
+
+    # ------------------------------------------------------------------ state
+    def _get_internal_state(self) -> Any:
+        return self._solver.snapshot()
+
+    def _set_internal_state(self, internal: Any) -> None:
+        if internal is not None:
+            self._solver.restore(internal)
+
+    def _on_reset(self) -> None:
+        state = [np.array(v, copy=True) for v in self._initial_state]
+        self.mbs.systemData.SetSystemState(state, configuration=exu.ConfigurationType.Initial)
+        self.mbs.systemData.SetSystemState(state, configuration=exu.ConfigurationType.Current)
+
+    def _on_terminate(self) -> None:
+        self._solver.finalize()
+
+    # ------------------------------------------------------------------ physics
+    def body_list(self) -> list[int]:
+        """Object indices of every rigid body of the model."""
+        return list(self._bodies)
+
+    def mass_properties(self) -> list[tuple[int, float, np.ndarray, np.ndarray]]:
+        """(body, mass kg, CoM in the body frame m, inertia about the frame origin kg.m^2)."""
+        out = []
+        for b in self._bodies:
+            obj = self.mbs.GetObject(b)
+            xx, yy, zz, yz, xz, xy = np.asarray(obj["inertia"], dtype=float)
+            J = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+            out.append((b, float(obj["mass"]), np.asarray(obj["centerOfMass"], dtype=float), J))
+        return out
+
+    def centre_of_mass(self) -> np.ndarray:
+        """Centre of mass of the whole model (world), m."""
+        total, acc = 0.0, np.zeros(3)
+        for b, m, com, _ in self.mass_properties():
+            acc += m * self._pos(b, com)
+            total += m
+        return acc / total
+
+    def momentum(self) -> np.ndarray:
+        """Linear momentum of the whole model (world), kg.m/s."""
+        out = np.zeros(3)
+        for b, m, com, _ in self.mass_properties():
+            out += m * self._vel(b, com)
+        return out
+
+    def energy(self) -> dict[str, float]:
+        """Mechanical energy, J: kinetic, gravity, contact penalty, tendon (and stops).
+
+        The contact energy counts the normal penalty spring only (friction and damping
+        dissipate).
+        """
+        mbs = self.mbs
+        kinetic = 0.0
+        gravity = 0.0
+        for b, m, com, J in self.mass_properties():
+            R = self._rot(b)
+            v0 = self._vel(b)
+            w = self._omega(b)
+            w_local = R.T @ w
+            # T = 1/2 m v0^2 + m v0.(w x R r_com) + 1/2 w.J_origin w  (v0: frame origin)
+            kinetic += (0.5 * m * float(v0 @ v0) + m * float(v0 @ np.cross(w, R @ com))
+                        + 0.5 * float(w_local @ J @ w_local))
+            gravity += m * self.gravity * float(self._pos(b, com)[2])
+        contact = 0.0
+        r = self.params.leg.toe_radius
+        for h in self.legs.values():
+            gap = self.terrain.signed_distance(self._pos(h.toe_body, h.toe_local)) - r
+            if gap < 0.0:
+                contact += 0.5 * self.contact_stiffness * gap * gap
+        tendon = 0.0
+        lp, lo = self.params.leg, self.leg_options
+        for h in self.legs.values():
+            if h.spring is None:
+                continue
+            e = float(mbs.GetObjectOutput(h.spring, OVT.Distance)) - lp.spring_free_length
+            if e < 0.0:
+                tendon += lo.spring_preload * e + 0.5 * lo.stop_stiffness * e * e
+            else:
+                tendon += lo.spring_preload * e + 0.5 * lp.spring_stiffness * e * e
+                if e > lp.spring_stroke:
+                    tendon += 0.5 * lo.stop_stiffness * (e - lp.spring_stroke) ** 2
+        total = kinetic + gravity + contact + tendon
+        return {"kinetic": kinetic, "gravity": gravity, "contact": contact, "tendon": tendon,
+                "total": total}
+
+    def skeleton(self) -> dict[str, np.ndarray]:
+        """World points for drawing: per leg hip, knee C, ankle/tibia end, toe; and the body box."""
+        lp = self.params.leg
+        out: dict[str, np.ndarray] = {}
+        base = self._base_body()
+        for leg, h in self.legs.items():
+            hip = self._pos(base, h.hip_local)
+            knee = self._pos(h.femur, [0.0, -lp.femur_length, 0.0])
+            ankle = self._pos(h.tibia, [lp.ankle[0], lp.ankle[1], 0.0])
+            toe = self._pos(h.toe_body, h.toe_local)
+            out[leg] = np.array([hip, knee, ankle, toe])
+        return out
+
+
+class LaelapsPlant(ExudynLegged):
+    """Laelaps II: body, four legs (parallelogram knee drive, tendon-sprung feet), terrain.
+
+    A co-simulation component: inputs are the eight motor torques, outputs the motor
+    angles and speeds, toe positions and forces, spring extensions and the body's pose
+    and velocities (names and units in ``shared/DESIGN.md``).
+
+    Parameters
+    ----------
+    terrain : {"flat", "ramp", "ramps"} or Terrain
+        Flat ground; a start platform, one ramp and a top platform; or a ramp sequence.
+    ramp_angle_deg : float
+        Slope of the ramp, deg (+ climbs, - descends). Default 10.
+    ramp_angles_deg : sequence of float, optional
+        Slopes of a ramp sequence (terrain "ramps"), deg.
+    ramp_start : float
+        World x at which the (first) ramp begins, m. Default 0.6 (the robot's body
+        starts at x = 0, its front toes at x = 0.3).
+    reduced : bool
+        False: the full mechanism (21 bodies). True: the reduced plant (9 bodies:
+        massless parallelogram, foot fused to the tibia).
+    friction : float
+        Coulomb friction coefficient of toe and ground. Default 1.2.
+    contact_stiffness : float
+        Normal penalty stiffness, N/m. Default 3e5.
+    contact_damping : float
+        Normal contact damping, N.s/m. Default 100 (see ContactParameters).
+    friction_zone : float
+        Regularisation velocity of the friction law, m/s. Default 1e-2.
+    spring_damping : float
+        Damping of the tendon spring, N.s/m. Default 100: the foot's rotation about the
+        ankle is then nearly critically damped (0.1 in the reference model makes Newton
+        fail with the light foot; 50 failed a foot landing at 1.8 m/s on the ramp).
+    spring_preload : float
+        Tendon preload, N. Default 0 (reference model); 123.6 is the real robot's.
+    stop_stiffness : float
+        Stiffness of the tendon's stops (zero extension and end of stroke), N/m.
+    rotor_inertia : bool
+        Add the reflected rotor inertia (gear ratio squared times rotor inertia). Default off.
+    motor_limits : bool
+        Saturate the torque and enforce the speed limits (Table I). Default on.
+    symbolic_tendon : bool
+        Evaluate the tendon's force law as an Exudyn symbolic (C++) user function instead
+        of a Python callback (the same law; faster). Default on.
+    internal_step : float
+        Exudyn's fixed internal step, s. Default 5e-4.
+    spectral_radius : float
+        Generalized-alpha spectral radius. Default 0.8.
+    modified_newton, sparse, threads :
+        Newton variant, linear solver, Exudyn threads (defaults: True, True, 1).
+    newton_contractivity, newton_modified_iterations : float, int
+        Modified Newton renews its Jacobian on a contraction worse than this or after this
+        many iterations (defaults 0.5 and 8, Exudyn's).
+    newton_tolerance : float
+        Relative Newton tolerance. Default 1e-8.
+    loads_jacobian : bool
+        Include the motor torque loads (they turn with the links) in the Newton Jacobian
+        (numerically). Default True.
+    gravity : float
+        m/s^2. Default 9.81.
+    start_hip, start_knee : float, optional
+        Start motor angles, rad (default: the reference start pose).
+    start_height : float
+        Extra height of the start pose above touching the ground, m (for drop tests).
+    start_x : float
+        World x of the body reference point at the start, m.
+    params : LaelapsParameters, optional
+        Robot data (defaults from the reference model).
+    name : str, optional
+        Instance name.
+    """
+
+    def _base_body(self) -> int:
+        return self.trunk
+
+    def _build(self) -> None:
+        bp = self.params.body
+        lumped = self.params.leg.arm.mass if self.reduced else 0.0
+        inertia = eu.RigidBodyInertia(bp.mass, np.diag(bp.inertia), np.array([bp.com_x, 0, 0]),
+                                      inertiaTensorAtCOM=True)
+        if lumped > 0.0:
+            for leg in self._legs:
+                inertia = inertia + eu.RigidBodyInertia(lumped, np.zeros((3, 3)),
+                                                        bp.arm_position(leg),
+                                                        inertiaTensorAtCOM=True)
+        # stand parallel to the ground under the start point (level on the platforms)
+        x0 = self.start_x
+        a = self.terrain.slope(x0)
+        ground = np.array([x0, 0.0, self.terrain.height(x0)])
+        base_pos = ground + self.terrain.normal(x0) * self._start_height()
+        base_rot = np.array([[math.cos(a), 0.0, -math.sin(a)], [0.0, 1.0, 0.0],
+                             [math.sin(a), 0.0, math.cos(a)]])
+        self._com_local = inertia.COM()
+        self.trunk = self.mbs.CreateRigidBody(inertia=inertia, referencePosition=base_pos,
+                                              referenceRotationMatrix=base_rot,
+                                              gravity=[0.0, 0.0, -self.gravity], show=False)
+        self._bodies.append(self.trunk)
+        for leg in self._legs:
+            h = self._add_leg(leg, self.trunk, base_pos, base_rot, bp.hip_position(leg),
+                              bp.arm_position(leg))
+            self._bodies += [b for b in (h.femur, h.arm, h.rod, h.tibia, h.foot) if b is not None]
+        mb = self.mbs.AddMarker(eu.MarkerBodyRigid(bodyNumber=self.trunk,
+                                                   localPosition=[0.0, 0.0, 0.0]))
+        self._base_load = self.mbs.AddLoad(eu.LoadTorqueVector(markerNumber=mb,
+                                                               loadVector=[0.0, 0.0, 0.0],
+                                                               bodyFixed=True))
+
+    def _base_outputs(self, R: np.ndarray, w: np.ndarray) -> None:
+        v, ref = self._values, self._ref
+        x, _, v0, _ = self._frame_cache[self.trunk]
+        arm = R @ self._com_local
+        p = x + arm
+        vel = v0 + cross(w, arm)
+        roll, pitch, yaw = euler_zyx(R)
+        wl = R.T @ w
+        for name, val in (("x", p[0]), ("y", p[1]), ("z", p[2]), ("roll", roll),
+                          ("pitch", pitch), ("yaw", yaw), ("wx", wl[0]), ("wy", wl[1]),
+                          ("wz", wl[2]), ("vx", vel[0]), ("vy", vel[1]), ("vz", vel[2])):
+            v[ref[f"body.{name}"]] = val
