@@ -294,6 +294,27 @@ def write_results(
     angle = ramp_angle_rad(scenario, body, master) if body is not None else None
     summary: dict[str, Any] = summarize(arrays, master.time - scenario.start_time, wall_time,
                                         angle)
-    summary.update(scenario=str(scenario.path), status=outcome.status, error=outcome.error)
+    summary.update(scenario=str(scenario.path), status=outcome.status, error=outcome.error,
+                   robot_images=_draw_robots(folder, master, arrays))
     write_atomic(folder / "summary.json", json.dumps(summary, indent=2, allow_nan=False) + "\n")
     return summary
+
+
+def _draw_robots(folder: Path, master: Master, arrays: Mapping[str, np.ndarray]) -> list[str]:
+    """A picture of every robot plant (a component with ``skeleton()``) in its final pose.
+
+    Returns the file names written. The body path is drawn when it was recorded.
+    """
+    written = []
+    for name, comp in master.components.items():
+        if not callable(getattr(comp, "skeleton", None)):
+            continue
+        from plant.render import draw_robot
+
+        keys = [f"{name}.body.{axis}" for axis in "xyz"]
+        path = np.column_stack([arrays[k] for k in keys]) if all(k in arrays for k in keys) \
+            else None
+        target = folder / f"robot-{name}.png"
+        draw_robot(comp, target, path_xyz=path)
+        written.append(target.name)
+    return written
