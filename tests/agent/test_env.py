@@ -131,3 +131,20 @@ def test_bad_action_and_missing_components_are_refused():
         env.step(np.full(8, np.nan))
     with pytest.raises(Exception, match="needs a component 'plant'"):
         LaelapsEnv(master_factory=lambda: Master({"robot": KinematicRobot()}, [], 0.01))
+
+
+def test_stable_baselines3_check_passes():
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    sb3_checker.check_env(make_env(), warn=True)
+
+
+def test_real_robot_env_passes_both_checkers():
+    """The default task (reduced Exudyn plant + controller), with a short agent period."""
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    env = LaelapsEnv(agent_period=0.02, time_limit=0.2)
+    check_env(env, skip_render_check=True)
+    sb3_checker.check_env(env, warn=True)
+    obs, info = env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    assert np.all(np.isfinite(obs)) and info["body.z"] > 0.3
+    env.close()
