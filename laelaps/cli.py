@@ -176,6 +176,7 @@ register("run", "run a scenario file and write its result folder", _add_run_argu
 register("demo", f"run the default scenario ({DEMO_SCENARIO})", add_run_options,
          "laelaps.cli:demo_command")
 
+from . import figures as _figures  # noqa: E402,F401  (registers figures)
 from . import training as _training  # noqa: E402,F401  (registers train and evaluate)
 
 

@@ -102,13 +102,13 @@ def evaluate_command(args: argparse.Namespace) -> int:
     path = Path(args.scenario)
     scenario, env_fn = _scenario_env(path, args.time_limit)
     policy, label = _policy(args.policy)
+    folder = make_run_folder(Path(args.out), f"evaluate-{scenario.name}")
     env = env_fn()
     try:
-        report = evaluate(env, policy, range(args.seed, args.seed + args.episodes))
+        report = evaluate(env, policy, range(args.seed, args.seed + args.episodes), folder)
     finally:
         env.close()
     report.update(policy=label, scenario=str(path.resolve()))
-    folder = make_run_folder(Path(args.out), f"evaluate-{scenario.name}")
     write_atomic(folder / "evaluation.json", json.dumps(report, indent=2) + "\n")
     print(f"{label} on {scenario.name}: success {report['success_rate']:.0%} over "
           f"{report['episodes']} episodes, mean distance {report['mean_distance']:.3f} m")
@@ -124,7 +124,7 @@ def _policy(name: str):
     return load_policy(name), str(Path(name).resolve())
 
 
-def evaluate(env: Any, policy: Any, seeds: Any) -> dict[str, Any]:
+def evaluate(env: Any, policy: Any, seeds: Any, folder: Path | None = None) -> dict[str, Any]:
     """Run one deterministic episode per seed; return the evaluation report.
 
     Parameters
@@ -135,11 +135,14 @@ def evaluate(env: Any, policy: Any, seeds: Any) -> dict[str, Any]:
         ``obs -> action`` in [-1, 1].
     seeds : iterable of int
         One episode per seed.
+    folder : Path, optional
+        Where each episode's signals go, as ``episode-<seed>.npz`` (100 Hz).
     """
     master = env.master
     plant, ctrl = env.config.plant, env.config.controller
     body = [f"{plant}.body.{n}" for n in ("x", "y", "z", "roll", "pitch", "yaw")]
-    rec = master.add_recorder(body + [f"{ctrl}.*.torque"], decimation=10)
+    rates = [f"{plant}.body.{n}" for n in ("wx", "wy", "wz")]
+    rec = master.add_recorder(body + rates + [f"{ctrl}.*.torque"], decimation=10)
     episodes = []
     for seed in seeds:
         began = time.perf_counter()
@@ -152,6 +155,8 @@ def evaluate(env: Any, policy: Any, seeds: Any) -> dict[str, Any]:
             total += reward
             done = terminated or truncated
         a = rec.arrays()
+        if folder is not None:
+            rec.to_npz(folder / f"episode-{int(seed)}.npz")
         torques = [v for k, v in a.items() if k.endswith(".torque")]
         episodes.append({
             "seed": int(seed), "reward": total, "success": bool(info.get("success", False)),

@@ -29,6 +29,24 @@ def test_evaluate_baseline_writes_evaluation_json(tmp_path, capsys):
     assert ep["final_z"] > 0.3  # still standing after a second of trotting
 
 
+def test_figures_from_an_evaluation_and_a_training_log(tmp_path, capsys):
+    assert main(["evaluate", "baseline", TASK, "--episodes", "1", "--time-limit", "1",
+                 "--out", str(tmp_path)]) == 0
+    evaluation = last_line(capsys)
+    assert (evaluation / "episode-0.npz").is_file()
+    run = tmp_path / "train-x"
+    run.mkdir()
+    (run / "progress.csv").write_text(
+        "step,episode,episode_reward,eval_reward\n5,1,0.1,\n10,2,0.2,0.15\n")
+    out = tmp_path / "figs"
+    assert main(["figures", "--train", str(run), "--eval", f"fixed={evaluation}",
+                 "--out", str(out)]) == 0
+    names = sorted(p.name for p in out.glob("*.png"))
+    assert names == ["com_path.png", "phase_plane.png", "roll_yaw.png", "torques.png",
+                     "training_train-x.png"]
+    assert main(["figures", "--eval", "nolabel"]) == 2
+
+
 def test_train_then_evaluate_the_exported_actor(tmp_path, capsys):
     out = tmp_path / "train"
     code = main(["train", TASK, "--steps", "2", "--eval-interval", "2", "--serial",
