@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import csv
+import io
 import os
-import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
 
 from .errors import ConfigurationError
+from .files import write_atomic_with
 
 
 class Recorder:
@@ -98,40 +99,19 @@ class Recorder:
         """Write every signal to a compressed ``.npz`` file, atomically. Returns the path."""
         path = Path(path)
 
-        def write(tmp: Path) -> None:
-            with open(tmp, "wb") as fh:
-                np.savez_compressed(fh, **self.arrays())
-
-        _atomic_write(path, write)
-        return path
+        return write_atomic_with(path, lambda fh: np.savez_compressed(fh, **self.arrays()))
 
     def to_csv(self, path: str | os.PathLike) -> Path:
         """Write a CSV with a header row ``time,<names>``, atomically. Returns the path."""
         path = Path(path)
 
-        def write(tmp: Path) -> None:
-            with open(tmp, "w", newline="") as fh:
-                writer = csv.writer(fh)
-                writer.writerow(["time", *self.names])
-                for row in self._data[: self._n]:
-                    writer.writerow([repr(float(x)) for x in row])
+        def write(fh) -> None:
+            text = io.TextIOWrapper(fh, encoding="utf-8", newline="")
+            writer = csv.writer(text)
+            writer.writerow(["time", *self.names])
+            for row in self._data[: self._n]:
+                writer.writerow([repr(float(x)) for x in row])
+            text.flush()
+            text.detach()
 
-        _atomic_write(path, write)
-        return path
-
-
-def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    """Write through a temporary file in the same folder, then rename over ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual mode
-    try:
-        write(Path(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+        return write_atomic_with(path, write)

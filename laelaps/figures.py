@@ -30,7 +30,7 @@ def _figure(nrows: int = 1, ncols: int = 1, size: tuple[float, float] = (7.0, 4.
 def _save(fig, path: Path) -> Path:
     import io
 
-    from .results import write_atomic
+    from cosim.files import write_atomic
 
     buf = io.BytesIO()
     fig.tight_layout()

@@ -22,13 +22,14 @@ import json
 import math
 import os
 import re
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from cosim.files import write_atomic
 
 if TYPE_CHECKING:  # pragma: no cover
     from cosim import Master, Recorder
@@ -47,39 +48,6 @@ class RunOutcome:
 
     status: str = "completed"
     error: str | None = None
-
-
-# ---------------------------------------------------------------------- atomic files
-def write_atomic(path: str | os.PathLike, data: bytes | str) -> Path:
-    """Write ``data`` to ``path`` through a temporary file in the same folder, then rename.
-
-    Returns
-    -------
-    Path
-        ``path``. A reader never sees a half-written file; on any failure the
-        temporary file is removed and ``path`` is untouched.
-    """
-    path = Path(path)
-    payload = data.encode("utf-8") if isinstance(data, str) else bytes(data)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual permissions
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(payload)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def make_run_folder(out_dir: str | os.PathLike, name: str,
