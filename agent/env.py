@@ -52,6 +52,11 @@ class EnvConfig:
         Reward weights of paper eq. 2.
     xc_range, yc_range : tuple of float
         Ellipse-centre ranges (m) that actions -1 .. 1 map to, linearly.
+    start_jitter : float
+        Seeded randomisation of the start, s: after the restore, the master runs a random
+        0 .. ``start_jitter`` s with the neutral action (mid-range centres) before the
+        episode begins, so episodes start at different gait phases and transients.
+        0 (default) starts every episode from the same state.
     plant, controller : str
         Component names in the master.
     """
@@ -68,6 +73,7 @@ class EnvConfig:
     w_drift: float = 2.0
     xc_range: tuple[float, float] = (-0.1, 0.1)
     yc_range: tuple[float, float] = (-0.55, -0.50)
+    start_jitter: float = 0.0
     plant: str = "plant"
     controller: str = "controller"
     extra_info: tuple[str, ...] = field(default=("body.z",))
@@ -78,6 +84,10 @@ class EnvConfig:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ConfigurationError(f"EnvConfig.{name} must be a number > 0, got {value!r}")
+        if not (math.isfinite(self.start_jitter) and self.start_jitter >= 0):
+            raise ConfigurationError(
+                f"EnvConfig.start_jitter must be a number >= 0 s, got {self.start_jitter!r}"
+            )
         for name in ("xc_range", "yc_range"):
             lo, hi = getattr(self, name)
             if not lo < hi:
@@ -155,6 +165,7 @@ class LaelapsEnv(gym.Env):
         m.initialize()
         self._initial = m.snapshot()
         self._x0 = self._y0 = 0.0
+        self._episode_start = m.time
         self._progress = self._drift = 0.0
         self._needs_reset = True
 
@@ -163,6 +174,10 @@ class LaelapsEnv(gym.Env):
         """Ellipse centres (m) for an action in [-1, 1]: ``xc1..4, yc1..4``."""
         a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
         return self._centre_mid + self._centre_half * a
+
+    def _set_action(self, action: np.ndarray) -> None:
+        for name, value in zip(self._action_names, self.centres(action), strict=True):
+            self.master.set(name, float(value))
 
     def _observe(self) -> np.ndarray:
         m = self.master
@@ -177,8 +192,8 @@ class LaelapsEnv(gym.Env):
     def _info(self, **extra: Any) -> dict[str, Any]:
         cfg = self.config
         x, y = self._position()
-        info = {"time": self.master.time, "distance": self._progress, "drift": y - self._y0,
-                "x": x, "y": y}
+        info = {"time": self.master.time - self._episode_start, "distance": self._progress,
+                "drift": y - self._y0, "x": x, "y": y}
         for name in cfg.extra_info:
             full = f"{cfg.plant}.{name}"
             if self.master.variables(full):
@@ -190,9 +205,20 @@ class LaelapsEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Restore the initial snapshot (no re-instantiation) and return (obs, info)."""
         super().reset(seed=seed)
-        self.master.restore(self._initial)
+        m = self.master
+        m.restore(self._initial)
         if self._randomize is not None:
-            self._randomize(self.master, self.np_random)
+            self._randomize(m, self.np_random)
+        if self.config.start_jitter > 0:
+            self._set_action(np.zeros(8))
+            n = int(self.np_random.integers(0, round(self.config.start_jitter / m.step_size) + 1))
+            try:
+                for _ in range(n):
+                    m.step()
+            except StepFailed as exc:
+                raise RuntimeError(f"LaelapsEnv.reset(): the plant failed during the "
+                                   f"start jitter: {exc}") from exc
+        self._episode_start = m.time
         self._x0, self._y0 = self._position()
         self._progress, self._drift = 0.0, 0.0
         self._needs_reset = False
@@ -206,8 +232,7 @@ class LaelapsEnv(gym.Env):
         if action.shape != (8,) or not np.all(np.isfinite(action)):
             raise ValueError(f"action must be 8 finite values in [-1, 1], got {action!r}")
         cfg, m = self.config, self.master
-        for name, value in zip(self._action_names, self.centres(action), strict=True):
-            m.set(name, float(value))
+        self._set_action(action)
         failure = None
         try:
             for _ in range(self._steps_per_action):
@@ -238,7 +263,7 @@ class LaelapsEnv(gym.Env):
         elif progress >= cfg.goal_distance:
             reason = "goal"
         terminated = reason is not None
-        elapsed = m.time - m.start_time
+        elapsed = m.time - self._episode_start
         truncated = not terminated and elapsed >= cfg.time_limit - 0.5 * m.step_size
         self._needs_reset = terminated or truncated
         info = self._info(reason=reason or ("time limit" if truncated else None),

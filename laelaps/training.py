@@ -23,7 +23,7 @@ from .cli import CliError, register
 TRAIN_OUT = "runs"
 
 
-def _scenario_env(path: Path, time_limit: float | None):
+def _scenario_env(path: Path, time_limit: float | None, start_jitter: float = 0.0):
     """A picklable env factory for ``path``, its ramp angle read from the scenario."""
     from agent.env import EnvConfig, ScenarioEnvFactory
     from cosim.scenario import read_scenario
@@ -36,6 +36,7 @@ def _scenario_env(path: Path, time_limit: float | None):
     cfg = replace(cfg, ramp_angle_deg=0.0 if angle is None else math.degrees(angle))
     if time_limit is not None:
         cfg = replace(cfg, time_limit=time_limit)
+    cfg = replace(cfg, start_jitter=start_jitter)
     return scenario, ScenarioEnvFactory(str(path.resolve()), cfg)
 
 
@@ -89,6 +90,9 @@ def _add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode")
     parser.add_argument("--time-limit", type=float, default=None,
                         help="episode time limit, s (default 30)")
+    parser.add_argument("--start-jitter", type=float, default=0.21, metavar="S",
+                        help="seeded random start, 0..S s of neutral trotting before each "
+                             "episode (default 0.21 s, one gait cycle; 0: identical starts)")
     parser.add_argument("--out", metavar="DIR", default="runs",
                         help="folder that receives the result folder (default: runs/)")
 
@@ -100,7 +104,9 @@ def evaluate_command(args: argparse.Namespace) -> int:
     if args.episodes < 1:
         raise CliError(f"--episodes must be >= 1, got {args.episodes}")
     path = Path(args.scenario)
-    scenario, env_fn = _scenario_env(path, args.time_limit)
+    if not args.start_jitter >= 0:
+        raise CliError(f"--start-jitter must be >= 0 s, got {args.start_jitter}")
+    scenario, env_fn = _scenario_env(path, args.time_limit, args.start_jitter)
     policy, label = _policy(args.policy)
     folder = make_run_folder(Path(args.out), f"evaluate-{scenario.name}")
     env = env_fn()

@@ -148,3 +148,12 @@ def test_real_robot_env_passes_both_checkers():
     obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
     assert np.all(np.isfinite(obs)) and info["body.z"] > 0.3
     env.close()
+
+
+def test_start_jitter_gives_seeded_distinct_starts():
+    env = make_env(start_jitter=0.2, lateral_speed=0.0)
+    starts = [env.reset(seed=s)[1]["x"] for s in (1, 2, 3, 1)]
+    assert starts[0] == starts[3] and len(set(starts[:3])) > 1
+    env.reset(seed=1)
+    *_, info = env.step(np.zeros(8))
+    assert info["time"] == pytest.approx(0.1)  # episode time counts from the jittered start
