@@ -91,10 +91,43 @@ def run_command(args: argparse.Namespace) -> int:
                         progress=not args.no_progress)
 
 
+DEMO_POLICY = "policies/ramp_up_10.pt"
+DEMO_TASK = "scenarios/ramp_up_10.toml"
+DEMO_TIME_LIMIT = 60.0  # s of simulated time for the demo episode
+
+
 def demo_command(args: argparse.Namespace) -> int:
-    """``laelaps demo``: run the default scenario."""
+    """``laelaps demo``: the shipped up-ramp policy climbing, else the open-loop trot.
+
+    With ``policies/ramp_up_10.pt`` shipped, one evaluation episode of it on the 10 deg
+    up-ramp task (and its figures); ``--open-loop`` (or no policy) runs DEMO_SCENARIO.
+    """
+    policy = ROOT / DEMO_POLICY
+    if policy.is_file() and not args.open_loop and args.stop_time is None:
+        from .figures import episode_figures
+        from .training import run_evaluation
+
+        print(f"demo: the shipped policy {DEMO_POLICY} on {DEMO_TASK} (one episode, up to "
+              f"{DEMO_TIME_LIMIT:g} s simulated; --open-loop runs the open-loop trot instead)",
+              flush=True)
+        folder, report = run_evaluation(str(policy), ROOT / DEMO_TASK, episodes=1,
+                                        time_limit=DEMO_TIME_LIMIT, start_jitter=0.0,
+                                        out=Path(args.out))
+        episode_figures({"learned policy": folder}, folder)
+        ep = report["episode"][0]
+        print(f"  reached the goal: {ep['success']} ({ep['reason']}), distance "
+              f"{ep['distance']:.3f} m, drift {ep['drift']:.3f} m, max |yaw| "
+              f"{ep['max_yaw']:.3f} rad, max |torque| {ep['max_torque']:.1f} N.m")
+        print(folder.resolve())
+        return 0
     return run_scenario(demo_scenario(), Path(args.out), args.stop_time,
                         progress=not args.no_progress)
+
+
+def _add_demo_arguments(parser: argparse.ArgumentParser) -> None:
+    add_run_options(parser)
+    parser.add_argument("--open-loop", action="store_true",
+                        help=f"run {DEMO_SCENARIO} even when a trained policy is shipped")
 
 
 def run_scenario(path: Path, out: Path, stop_time: float | None = None,
@@ -173,8 +206,8 @@ def _print_summary(name: str, summary: dict) -> None:
 
 register("run", "run a scenario file and write its result folder", _add_run_arguments,
          "laelaps.cli:run_command")
-register("demo", f"run the default scenario ({DEMO_SCENARIO})", add_run_options,
-         "laelaps.cli:demo_command")
+register("demo", f"the shipped policy climbing the 10 deg ramp (else {DEMO_SCENARIO})",
+         _add_demo_arguments, "laelaps.cli:demo_command")
 
 from . import figures as _figures  # noqa: E402,F401  (registers figures)
 from . import training as _training  # noqa: E402,F401  (registers train and evaluate)

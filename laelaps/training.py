@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from cosim.files import write_atomic
+
 from .cli import CliError, register
 
 TRAIN_OUT = "runs"
@@ -99,27 +101,41 @@ def _add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
 
 def evaluate_command(args: argparse.Namespace) -> int:
     """Evaluate a policy on seeded episodes; write evaluation.json; print the folder last."""
-    from .results import make_run_folder, write_atomic
-
-    if args.episodes < 1:
-        raise CliError(f"--episodes must be >= 1, got {args.episodes}")
-    path = Path(args.scenario)
-    if not args.start_jitter >= 0:
-        raise CliError(f"--start-jitter must be >= 0 s, got {args.start_jitter}")
-    scenario, env_fn = _scenario_env(path, args.time_limit, args.start_jitter)
-    policy, label = _policy(args.policy)
-    folder = make_run_folder(Path(args.out), f"evaluate-{scenario.name}")
-    env = env_fn()
-    try:
-        report = evaluate(env, policy, range(args.seed, args.seed + args.episodes), folder)
-    finally:
-        env.close()
-    report.update(policy=label, scenario=str(path.resolve()))
-    write_atomic(folder / "evaluation.json", json.dumps(report, indent=2) + "\n")
-    print(f"{label} on {scenario.name}: success {report['success_rate']:.0%} over "
-          f"{report['episodes']} episodes, mean distance {report['mean_distance']:.3f} m")
+    folder, report = run_evaluation(args.policy, Path(args.scenario), args.episodes, args.seed,
+                                    args.time_limit, args.start_jitter, Path(args.out))
+    print(f"{report['policy_label']} on {Path(args.scenario).stem}: success "
+          f"{report['success_rate']:.0%} over {report['episodes']} episodes, mean distance "
+          f"{report['mean_distance']:.3f} m")
     print(folder.resolve())
     return 0
+
+
+def run_evaluation(policy_name: str, scenario_path: Path, episodes: int, seed: int = 0,
+                   time_limit: float | None = None, start_jitter: float = 0.21,
+                   out: Path = Path("runs")) -> tuple[Path, dict[str, Any]]:
+    """Evaluate ``policy_name`` (a .pt file or ``"baseline"``); return (folder, report).
+
+    The folder (``out/evaluate-<scenario>-<time>``) receives ``evaluation.json`` and each
+    episode's signals.
+    """
+    from .results import make_run_folder
+
+    if episodes < 1:
+        raise CliError(f"--episodes must be >= 1, got {episodes}")
+    if not start_jitter >= 0:
+        raise CliError(f"--start-jitter must be >= 0 s, got {start_jitter}")
+    scenario, env_fn = _scenario_env(scenario_path, time_limit, start_jitter)
+    policy, label = _policy(policy_name)
+    folder = make_run_folder(out, f"evaluate-{scenario.name}")
+    env = env_fn()
+    try:
+        report = evaluate(env, policy, range(seed, seed + episodes), folder)
+    finally:
+        env.close()
+    report.update(policy=label, policy_label=label, scenario=str(scenario_path.resolve()),
+                  time_limit=env.config.time_limit, start_jitter=start_jitter)
+    write_atomic(folder / "evaluation.json", json.dumps(report, indent=2) + "\n")
+    return folder, report
 
 
 def _policy(name: str):

@@ -66,3 +66,27 @@ def test_bad_policy_file_is_one_line_error(tmp_path, capsys):
     assert main(["evaluate", str(bad), TASK, "--episodes", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("laelaps: error:") and "bad.pt" in err[0]
+
+
+def test_demo_runs_the_shipped_policy_when_there_is_one(tmp_path, capsys, monkeypatch):
+    import shutil
+
+    import torch
+
+    from agent.checkpoint import export_policy
+    from agent.ddpg import Actor
+    from laelaps import cli
+
+    root = tmp_path / "root"
+    (root / "policies").mkdir(parents=True)
+    (root / "scenarios").mkdir()
+    shutil.copy(TASK, root / "scenarios" / "ramp_up_10.toml")
+    torch.manual_seed(0)
+    export_policy(Actor(6, 8, (16, 16)), root / "policies" / "ramp_up_10.pt")
+    monkeypatch.setattr(cli, "ROOT", root)
+    monkeypatch.setattr(cli, "DEMO_TIME_LIMIT", 1.0)
+    assert main(["demo", "--out", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    folder = Path(out.strip().splitlines()[-1])
+    assert "the shipped policy" in out and (folder / "evaluation.json").is_file()
+    assert (folder / "com_path.png").is_file()
