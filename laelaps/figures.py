@@ -74,11 +74,12 @@ def episode_figures(runs: dict[str, Path], out: Path) -> list[Path]:
     data = {label: _episodes(folder) for label, folder in runs.items()}
     written = []
     fig, ax = _figure(1, 2, (11, 4))
-    for label, eps in data.items():
+    for k, (label, eps) in enumerate(data.items()):
+        colour = f"C{k}"
         for i, e in enumerate(eps):
-            kw = {"label": label} if i == 0 else {}
-            line = ax[0, 0].plot(e["plant.body.x"], e["plant.body.y"], lw=1, **kw)[0]
-            ax[0, 1].plot(e["plant.body.x"], e["plant.body.z"], lw=1, color=line.get_color())
+            kw = {"label": f"{label} ({len(eps)} episodes)"} if i == 0 else {}
+            ax[0, 0].plot(e["plant.body.x"], e["plant.body.y"], lw=1, color=colour, **kw)
+            ax[0, 1].plot(e["plant.body.x"], e["plant.body.z"], lw=1, color=colour)
     ax[0, 0].set(xlabel="x [m]", ylabel="y [m]", title="CoM path, top view (Fig. 7, 10, 13)")
     ax[0, 1].set(xlabel="x [m]", ylabel="z [m]", title="CoM path, side view")
     ax[0, 0].legend(fontsize=8)
