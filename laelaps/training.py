@@ -59,6 +59,9 @@ def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
                         help="episode time limit, s (default 30)")
     parser.add_argument("--serial", action="store_true",
                         help="evaluate in the training process instead of a second one")
+    parser.add_argument("--start-jitter", type=float, default=0.0, metavar="S",
+                        help="seeded random start of training episodes, 0..S s of neutral "
+                             "trotting (default 0: every episode from the same state)")
 
 
 def train_command(args: argparse.Namespace) -> int:
@@ -66,7 +69,9 @@ def train_command(args: argparse.Namespace) -> int:
     from agent.train import TrainConfig, train
 
     path = Path(args.scenario)
-    scenario, env_fn = _scenario_env(path, args.time_limit)
+    if not args.start_jitter >= 0:
+        raise CliError(f"--start-jitter must be >= 0 s, got {args.start_jitter}")
+    scenario, env_fn = _scenario_env(path, args.time_limit, args.start_jitter)
     base = TrainConfig()
     config = replace(base, total_steps=args.steps or base.total_steps,
                      eval_interval=args.eval_interval or base.eval_interval,
