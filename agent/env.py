@@ -146,6 +146,8 @@ class LaelapsEnv(gym.Env):
                     f"(it has {', '.join(m.components)})"
                 )
         self._obs_names = [f"{cfg.plant}.body.{n}" for n in OBSERVED]
+        self._extra_info = [(n, f"{cfg.plant}.{n}") for n in cfg.extra_info
+                            if m.variables(f"{cfg.plant}.{n}")]  # resolved once, not per step
         self._action_names = [f"{cfg.controller}.{leg}.toe.xc" for leg in TOE_ORDER] + [
             f"{cfg.controller}.{leg}.toe.yc" for leg in TOE_ORDER
         ]
@@ -190,14 +192,11 @@ class LaelapsEnv(gym.Env):
         return self.master.get(f"{cfg.plant}.body.x"), self.master.get(f"{cfg.plant}.body.y")
 
     def _info(self, **extra: Any) -> dict[str, Any]:
-        cfg = self.config
         x, y = self._position()
         info = {"time": self.master.time - self._episode_start, "distance": self._progress,
                 "drift": y - self._y0, "x": x, "y": y}
-        for name in cfg.extra_info:
-            full = f"{cfg.plant}.{name}"
-            if self.master.variables(full):
-                info[name] = self.master.get(full)
+        for name, full in self._extra_info:
+            info[name] = self.master.get(full)
         info.update(extra)
         return info
 
