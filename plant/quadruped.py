@@ -17,6 +17,7 @@ from .actuator import applied_torque
 from .engine import IncrementalSolver, SolverOptions, StepError
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, leg_forward_kinematics
 from .leg import LegHandles, LegOptions, build_leg, rot_link
+from .readout import BodyFrames
 from .terrain import Terrain, make_terrain
 
 OVT = exu.OutputVariableType
@@ -189,6 +190,8 @@ class ExudynLegged(Component):
                      for b in self._bodies}
         self._q_ref = np.asarray(sd.GetODE2Coordinates(
             configuration=exu.ConfigurationType.Reference))
+        self._body_frames = BodyFrames(self._ltg, self._q_ref)
+        self._readout_plan()
         self._solver = IncrementalSolver(self.mbs, self.solver_options)
         self._initial_state = [np.array(v, copy=True)
                                for v in self.mbs.systemData.GetSystemState()]
@@ -289,28 +292,52 @@ class ExudynLegged(Component):
                                                        localPosition=list(local)))
 
     def _frames(self) -> dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
-        """Position, rotation, velocity and angular velocity (world) of every body's frame.
+        """Position, rotation, velocity and angular velocity (world) of every body's frame."""
+        self._update_frames()
+        return {b: self._body_frames.frame(b) for b in self._body_frames.bodies}
 
-        Read from the coordinate vectors in one go (Euler-parameter nodes), instead of one
-        Exudyn output call per quantity.
-        """
+    def _update_frames(self) -> None:
         sd = self.mbs.systemData
-        q = self._q_ref + np.asarray(sd.GetODE2Coordinates())
-        qt = np.asarray(sd.GetODE2Coordinates_t())
-        out = {}
-        for b, idx in self._ltg.items():
-            x, e, v, et = q[idx[:3]], q[idx[3:7]], qt[idx[:3]], qt[idx[3:7]]
-            e0, e1, e2, e3 = e
-            R = np.array([
-                [e0 * e0 + e1 * e1 - e2 * e2 - e3 * e3, 2 * (e1 * e2 - e0 * e3),
-                 2 * (e1 * e3 + e0 * e2)],
-                [2 * (e1 * e2 + e0 * e3), e0 * e0 - e1 * e1 + e2 * e2 - e3 * e3,
-                 2 * (e2 * e3 - e0 * e1)],
-                [2 * (e1 * e3 - e0 * e2), 2 * (e2 * e3 + e0 * e1),
-                 e0 * e0 - e1 * e1 - e2 * e2 + e3 * e3]])
-            G = np.array([[-e1, e0, -e3, e2], [-e2, e3, e0, -e1], [-e3, -e2, e1, e0]])
-            out[b] = (x, R, v, 2.0 * G @ et)
-        return out
+        self._body_frames.update(np.asarray(sd.GetODE2Coordinates()),
+                                 np.asarray(sd.GetODE2Coordinates_t()))
+
+    def _readout_plan(self) -> None:
+        """Body rows, local vectors and value references of the per-leg outputs."""
+        row = self._body_frames.row
+        legs = list(self.legs.values())
+        names = list(self.legs)
+        ref = self._ref
+        self._rows_base = row[self._base_body()]
+        self._rows_femur = np.array([row[h.femur] for h in legs])
+        self._rows_knee = np.array([row[h.knee_body] for h in legs])
+        self._rows_toe = np.array([row[h.toe_body] for h in legs])
+        self._toe_local = np.array([h.toe_local for h in legs], dtype=float)
+        self._hip_local = np.array([h.hip_local for h in legs], dtype=float)
+        self._knee_offset = np.array([h.knee_offset for h in legs], dtype=float)
+        self._link_to_base_t = rot_link(0.0).T
+
+        def refs(q: str, which=names) -> np.ndarray:
+            return np.array([ref[f"{leg}.{q}"] for leg in which], dtype=int)
+
+        self._refs_hip_angle, self._refs_knee_angle = refs("hip.angle"), refs("knee.angle")
+        self._refs_hip_vel, self._refs_knee_vel = refs("hip.velocity"), refs("knee.velocity")
+        self._refs_toe_x, self._refs_toe_y = refs("toe.x"), refs("toe.y")
+        self._refs_contact = refs("toe.contact_force")
+        sprung = [leg for leg, h in self.legs.items() if h.spring is not None]
+        self._rows_tibia = np.array([row[self.legs[leg].tibia] for leg in sprung], dtype=int)
+        self._rows_foot = np.array([row[self.legs[leg].foot] for leg in sprung], dtype=int)
+        self._spring_tibia = np.array([self.legs[leg].spring_tibia_local for leg in sprung],
+                                      dtype=float).reshape(-1, 3)
+        self._spring_foot = np.array([self.legs[leg].spring_foot_local for leg in sprung],
+                                     dtype=float).reshape(-1, 3)
+        self._refs_spring = refs("spring.extension", sprung)
+        self._refs_ankle = refs("ankle.angle", sprung)
+
+    def _link_angles(self, R_base: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """Angles (rad) of the links ``rows`` in the base frame (vectorised _link_angle)."""
+        m0 = np.einsum("i,nij->nj", R_base[:, 0], self._body_frames.rotation[rows])
+        m0 = m0 @ self._link_to_base_t
+        return np.arctan2(-m0[:, 2], m0[:, 0])
 
     @staticmethod
     def _link_angle(R_base: np.ndarray, R_link: np.ndarray) -> float:
@@ -330,43 +357,45 @@ class ExudynLegged(Component):
         raise NotImplementedError
 
     def _write_outputs(self) -> None:
+        """All outputs from one read of the coordinate vectors, vectorised over the legs."""
         v = self._values
-        ref = self._ref
-        f = self._frames()
-        self._frame_cache = f
-        base = self._base_body()
-        p_b, R, _, w_base = f[base]
+        self._update_frames()
+        fr = self._body_frames
+        P, Rs, V, W = fr.position, fr.rotation, fr.velocity, fr.omega
+        b = self._rows_base
+        p_b, R, w_base = P[b], Rs[b], W[b]
         lateral = R[:, 1]
-        lp = self.params.leg
-        terrain = self.terrain
-        for leg, h in self.legs.items():
-            _, R_f, _, w_f = f[h.femur]
-            _, R_k, _, w_k = f[h.knee_body]
-            v[ref[f"{leg}.hip.angle"]] = self._link_angle(R, R_f)
-            v[ref[f"{leg}.knee.angle"]] = self._link_angle(R, R_k) + h.knee_offset
-            v[ref[f"{leg}.hip.velocity"]] = float(np.dot(w_base - w_f, lateral))
-            v[ref[f"{leg}.knee.velocity"]] = float(np.dot(w_base - w_k, lateral))
-            p_t, R_t, v_t, w_t = f[h.toe_body]
-            arm = R_t @ h.toe_local
-            toe = p_t + arm
-            d = R.T @ (toe - (p_b + R @ h.hip_local))
-            v[ref[f"{leg}.toe.x"]] = d[0]
-            v[ref[f"{leg}.toe.y"]] = d[2]
-            gap = terrain.signed_distance(toe) - lp.toe_radius
+        v[self._refs_hip_angle] = self._link_angles(R, self._rows_femur)
+        v[self._refs_knee_angle] = self._link_angles(R, self._rows_knee) + self._knee_offset
+        v[self._refs_hip_vel] = (w_base - W[self._rows_femur]) @ lateral
+        v[self._refs_knee_vel] = (w_base - W[self._rows_knee]) @ lateral
+        t = self._rows_toe
+        arm = np.einsum("nij,nj->ni", Rs[t], self._toe_local)
+        toe = P[t] + arm
+        d = (toe - p_b - self._hip_local @ R.T) @ R   # R.T @ (toe - hip), per leg
+        v[self._refs_toe_x] = d[:, 0]
+        v[self._refs_toe_y] = d[:, 2]
+        self._toe_world = toe
+        terrain, radius = self.terrain, self.params.leg.toe_radius
+        k, c = self.contact_stiffness, self.contact_damping
+        for i, ref in enumerate(self._refs_contact):
+            gap = terrain.signed_distance(toe[i]) - radius
             if gap < 0.0:
-                rate = float(np.dot(v_t + cross(w_t, arm), terrain.normal(float(toe[0]))))
-                fn = max(0.0, -self.contact_stiffness * gap - self.contact_damping * rate)
+                w_t, a = W[t[i]], arm[i]
+                vel = V[t[i]] + cross(w_t, a)
+                rate = float(vel @ terrain.normal(float(toe[i, 0])))
+                v[ref] = max(0.0, -k * gap - c * rate)
             else:
-                fn = 0.0
-            v[ref[f"{leg}.toe.contact_force"]] = fn
-            if h.spring is not None:
-                p_a, R_a, _, _ = f[h.tibia]
-                p_o, R_o, _, _ = f[h.foot]
-                length = float(np.linalg.norm(
-                    p_o + R_o @ h.spring_foot_local - p_a - R_a @ h.spring_tibia_local))
-                v[ref[f"{leg}.spring.extension"]] = length - lp.spring_free_length
-                v[ref[f"{leg}.ankle.angle"]] = (self._link_angle(R, R_o)
-                                                - self._link_angle(R, R_a) - lp.foot_angle)
+                v[ref] = 0.0
+        if len(self._rows_tibia):
+            ta, fo = self._rows_tibia, self._rows_foot
+            span = (P[fo] + np.einsum("nij,nj->ni", Rs[fo], self._spring_foot)
+                    - P[ta] - np.einsum("nij,nj->ni", Rs[ta], self._spring_tibia))
+            lp = self.params.leg
+            v[self._refs_spring] = np.sqrt(np.einsum("ni,ni->n", span, span)) \
+                - lp.spring_free_length
+            v[self._refs_ankle] = (self._link_angles(R, fo) - self._link_angles(R, ta)
+                                   - lp.foot_angle)
         self._base_outputs(R, w_base)
 
     def _base_outputs(self, R: np.ndarray, w: np.ndarray) -> None:  # pragma: no cover
@@ -421,16 +450,14 @@ class ExudynLegged(Component):
         self._check_ground(current_time)
 
     def _check_ground(self, t: float) -> None:
-        f = self._frame_cache
-        p = f[self._base_body()][0]
+        p = self._body_frames.position[self._rows_base]
         if self.terrain.signed_distance(p) < 0.0:
             raise StepFailed(self.instance_name, t,
                              f"the body went below the ground (z = {p[2]:.3f} m at x = "
                              f"{p[0]:.3f} m)")
         r = self.params.leg.toe_radius
-        for leg, h in self.legs.items():
-            x, R, _, _ = f[h.toe_body]
-            gap = self.terrain.signed_distance(x + R @ h.toe_local) - r
+        for leg, toe in zip(self.legs, self._toe_world, strict=True):
+            gap = self.terrain.signed_distance(toe) - r
             if gap < -0.5 * r:
                 raise StepFailed(self.instance_name, t,
                                  f"{leg} toe sank {-gap * 1000:.1f} mm into the ground")
@@ -644,7 +671,7 @@ class LaelapsPlant(ExudynLegged):
 
     def _base_outputs(self, R: np.ndarray, w: np.ndarray) -> None:
         v, ref = self._values, self._ref
-        x, _, v0, _ = self._frame_cache[self.trunk]
+        x, _, v0, _ = self._body_frames.frame(self.trunk)
         arm = R @ self._com_local
         p = x + arm
         vel = v0 + cross(w, arm)

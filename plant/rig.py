@@ -85,6 +85,6 @@ class LegRig(ExudynLegged):
                                                                bodyFixed=True))
 
     def _base_outputs(self, R: np.ndarray, w: np.ndarray) -> None:
-        x, _, v, _ = self._frame_cache[self.slider]
+        x, _, v, _ = self._body_frames.frame(self.slider)
         self._values[self._ref["slider.z"]] = x[2]
         self._values[self._ref["slider.vz"]] = v[2]
