@@ -70,6 +70,10 @@ class DDPGConfig:
         implementation) or ``"uniform"`` (uniform random actions in [-1, 1]).
     updates_per_step : int
         Gradient steps per environment step (1).
+    actor_delay : int
+        Gradient steps of the critic alone before the actor's first step (0, the paper's).
+        For training that starts from a trained actor: the new critic is fitted to that
+        actor's transitions before its gradient may move the actor.
     seed : int
         Seed of the network initialisation, the noise and the replay sampling.
     """
@@ -89,6 +93,7 @@ class DDPGConfig:
     ou_dt: float = 1.0
     warmup_actions: str = "policy"
     updates_per_step: int = 1
+    actor_delay: int = 0
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -110,6 +115,9 @@ class DDPGConfig:
                 raise ConfigurationError(
                     f"DDPGConfig.{name} must be >= 1, got {getattr(self, name)}"
                 )
+        if int(self.actor_delay) < 0:
+            raise ConfigurationError(
+                f"DDPGConfig.actor_delay must be >= 0, got {self.actor_delay}")
         if self.batch_size > self.buffer_size:
             raise ConfigurationError(
                 f"DDPGConfig.batch_size {self.batch_size} exceeds buffer_size {self.buffer_size}"
@@ -377,6 +385,8 @@ class DDPG:
     def update(self, batch: dict[str, torch.Tensor] | None = None) -> dict[str, float]:
         """One gradient step of critic and actor, then the soft target update.
 
+        The actor's step is skipped for the first ``actor_delay`` updates.
+
         Parameters
         ----------
         batch : dict of tensors, optional
@@ -399,9 +409,10 @@ class DDPG:
         self.critic_opt.step()
 
         actor_loss = -self.critic(batch["obs"], self.actor(batch["obs"])).mean()
-        self.actor_opt.zero_grad()
-        actor_loss.backward()
-        self.actor_opt.step()
+        if self.updates >= self.config.actor_delay:
+            self.actor_opt.zero_grad()
+            actor_loss.backward()
+            self.actor_opt.step()
 
         soft_update(self.critic_target, self.critic, self.config.tau)
         soft_update(self.actor_target, self.actor, self.config.tau)

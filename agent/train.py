@@ -89,6 +89,10 @@ class TrainConfig:
     save_env_state : bool
         Try to pickle the training env into checkpoints, for a bit-exact resume
         mid-episode (skipped silently when the env cannot be pickled or exceeds 32 MiB).
+    init_policy : str or None
+        Policy file (``laelaps evaluate``'s format) whose weights the actor and its
+        target start from, instead of a random initialisation: training that refines a
+        trained actor (pair it with ``ddpg.actor_delay``). Sizes must match.
     ddpg : DDPGConfig
         The algorithm's settings (the paper's defaults).
     """
@@ -101,6 +105,7 @@ class TrainConfig:
     progress: bool | None = None
     tensorboard: bool = True
     save_env_state: bool = True
+    init_policy: str | None = None
     ddpg: DDPGConfig = field(default_factory=DDPGConfig)
 
     def __post_init__(self) -> None:
@@ -350,6 +355,8 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
     agent = DDPG(obs_dim, act_dim, config.ddpg)
     loop = _Loop()
     if payload is None:
+        if config.init_policy is not None:
+            _start_from_policy(agent, Path(config.init_policy))
         obs, _ = env.reset(seed=config.ddpg.seed)
         agent.begin_episode()
     else:
@@ -445,6 +452,21 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
     steps = loop.step - start_step
     return TrainResult(loop.step, loop.episode, loop.best_eval_reward, loop.last_eval_reward,
                        wall, steps / max(wall, 1e-9), out, agent, finished)
+
+
+def _start_from_policy(agent: DDPG, path: Path) -> None:
+    """Load a policy file's actor weights into the agent's actor and actor target."""
+    policy = load_policy(path)
+    want = (agent.obs_dim, agent.act_dim, tuple(agent.config.hidden))
+    have = (policy.obs_dim, policy.act_dim, tuple(policy.hidden))
+    if have != want:
+        raise CheckpointError(
+            f"init policy {path} has obs_dim {have[0]}, act_dim {have[1]}, hidden "
+            f"{list(have[2])}; this run needs obs_dim {want[0]}, act_dim {want[1]}, hidden "
+            f"{list(want[2])}")
+    state = policy.actor.state_dict()
+    agent.actor.load_state_dict(state)
+    agent.actor_target.load_state_dict(state)
 
 
 def _actor_copy(agent: DDPG) -> Any:

@@ -62,6 +62,10 @@ def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--start-jitter", type=float, default=0.0, metavar="S",
                         help="seeded random start of training episodes, 0..S s of neutral "
                              "trotting (default 0: every episode from the same state)")
+    parser.add_argument("--init-policy", metavar="POLICY", default=None,
+                        help="start the actor from this policy file (refine a trained one)")
+    parser.add_argument("--actor-delay", type=int, default=0, metavar="N",
+                        help="critic-only gradient steps before the actor learns (default 0)")
 
 
 def train_command(args: argparse.Namespace) -> int:
@@ -72,10 +76,15 @@ def train_command(args: argparse.Namespace) -> int:
     if not args.start_jitter >= 0:
         raise CliError(f"--start-jitter must be >= 0 s, got {args.start_jitter}")
     scenario, env_fn = _scenario_env(path, args.time_limit, args.start_jitter)
+    if args.actor_delay < 0:
+        raise CliError(f"--actor-delay must be >= 0 gradient steps, got {args.actor_delay}")
+    if args.init_policy is not None and not Path(args.init_policy).is_file():
+        raise CliError(f"--init-policy: no policy file {args.init_policy}")
     base = TrainConfig()
     config = replace(base, total_steps=args.steps or base.total_steps,
                      eval_interval=args.eval_interval or base.eval_interval,
-                     parallel_eval=not args.serial, ddpg=replace(base.ddpg, seed=args.seed))
+                     parallel_eval=not args.serial, init_policy=args.init_policy,
+                     ddpg=replace(base.ddpg, seed=args.seed, actor_delay=args.actor_delay))
     out = Path(args.out) if args.out else Path(TRAIN_OUT) / f"train-{scenario.name}"
     result = train(env_fn, config, out, resume=args.resume)
     print(f"trained {scenario.name}: best evaluation reward {result_best(result)}")

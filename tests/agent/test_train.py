@@ -222,3 +222,37 @@ def test_resume_after_a_real_kill(tmp_path):
     rows = read_csv(tmp_path / "progress.csv")
     evals = [s for s, r in zip(rows["step"], rows["eval_reward"], strict=True) if r == r]
     assert evals == list(np.arange(100.0, saved + 101.0, 100.0)) + [saved + 150.0]
+
+
+def test_training_can_start_from_a_trained_actor(tmp_path):
+    first = train(PENDULUM, replace(SMALL, total_steps=150), tmp_path / "first")
+    policy = load_policy(first.latest_actor)
+    # with the actor held for the whole run, it ends exactly where it started
+    held = replace(SMALL, total_steps=150, init_policy=str(first.latest_actor),
+                   ddpg=replace(SMALL.ddpg, actor_delay=10**6, seed=5))
+    res = train(PENDULUM, held, tmp_path / "held")
+    obs = np.array([[1.0, 0.0, 0.5], [0.2, -0.9, -3.0]], np.float32)
+    with torch.no_grad():
+        np.testing.assert_array_equal(res.agent.actor(torch.from_numpy(obs)).numpy(),
+                                      policy(obs))
+        # (the soft update of an unchanged actor only rounds)
+        np.testing.assert_allclose(res.agent.actor_target(torch.from_numpy(obs)).numpy(),
+                                   policy(obs), atol=1e-6)
+    # the critic learned meanwhile, and once the delay is over the actor moves too
+    moving = replace(held, ddpg=replace(held.ddpg, actor_delay=20))
+    res = train(PENDULUM, moving, tmp_path / "moving")
+    with torch.no_grad():
+        assert not np.allclose(res.agent.actor(torch.from_numpy(obs)).numpy(), policy(obs))
+
+
+def test_init_policy_of_other_sizes_is_refused(tmp_path):
+    first = train(PENDULUM, replace(SMALL, total_steps=150), tmp_path / "first")
+    other = replace(SMALL, init_policy=str(first.latest_actor),
+                    ddpg=replace(SMALL.ddpg, hidden=(8, 8)))
+    with pytest.raises(CheckpointError, match="hidden \\[24, 16\\].*needs.*hidden \\[8, 8\\]"):
+        train(PENDULUM, other, tmp_path / "other")
+
+
+def test_negative_actor_delay_is_refused():
+    with pytest.raises(ConfigurationError, match="actor_delay"):
+        DDPGConfig(actor_delay=-1)
