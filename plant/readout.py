@@ -12,6 +12,38 @@ from __future__ import annotations
 import numpy as np
 
 
+def _bilinear_maps() -> tuple[np.ndarray, np.ndarray]:
+    """Coefficients of R (row-major) in e_i e_j and of omega in e_i de_j/dt (index 4 i + j).
+
+    R = [[e0²+e1²-e2²-e3², 2(e1e2-e0e3), 2(e1e3+e0e2)],
+         [2(e1e2+e0e3), e0²-e1²+e2²-e3², 2(e2e3-e0e1)],
+         [2(e1e3-e0e2), 2(e2e3+e0e1), e0²-e1²-e2²+e3²]],
+    omega = 2 G de/dt, G = [[-e1, e0, -e3, e2], [-e2, e3, e0, -e1], [-e3, -e2, e1, e0]].
+    """
+    rot = np.zeros((16, 9))
+    terms = {  # entry of R (row-major) -> (i, j, coefficient of e_i e_j)
+        0: [(0, 0, 1), (1, 1, 1), (2, 2, -1), (3, 3, -1)],
+        1: [(1, 2, 2), (0, 3, -2)], 2: [(1, 3, 2), (0, 2, 2)], 3: [(1, 2, 2), (0, 3, 2)],
+        4: [(0, 0, 1), (1, 1, -1), (2, 2, 1), (3, 3, -1)],
+        5: [(2, 3, 2), (0, 1, -2)], 6: [(1, 3, 2), (0, 2, -2)], 7: [(2, 3, 2), (0, 1, 2)],
+        8: [(0, 0, 1), (1, 1, -1), (2, 2, -1), (3, 3, 1)],
+    }
+    for k, entry in terms.items():
+        for i, j, c in entry:
+            rot[4 * i + j, k] = c
+    g = [[(1, -1), (0, 1), (3, -1), (2, 1)],    # row r of G: (index of e, sign) per column k
+         [(2, -1), (3, 1), (0, 1), (1, -1)],
+         [(3, -1), (2, -1), (1, 1), (0, 1)]]
+    omega = np.zeros((16, 3))
+    for r, row in enumerate(g):
+        for k, (m, sign) in enumerate(row):
+            omega[4 * m + k, r] = 2.0 * sign
+    return rot, omega
+
+
+_ROTATION, _OMEGA = _bilinear_maps()
+
+
 class BodyFrames:
     """Frames of a fixed set of Euler-parameter bodies, updated from the coordinates.
 
@@ -50,23 +82,12 @@ class BodyFrames:
         q = self._q_ref + q
         self.position = q[self._pos_idx]
         self.velocity = q_t[self._pos_idx]
-        e0, e1, e2, e3 = q[self._ep_idx].T
-        d0, d1, d2, d3 = q_t[self._ep_idx].T
-        R = np.empty((len(e0), 3, 3))
-        R[:, 0, 0] = e0 * e0 + e1 * e1 - e2 * e2 - e3 * e3
-        R[:, 0, 1] = 2.0 * (e1 * e2 - e0 * e3)
-        R[:, 0, 2] = 2.0 * (e1 * e3 + e0 * e2)
-        R[:, 1, 0] = 2.0 * (e1 * e2 + e0 * e3)
-        R[:, 1, 1] = e0 * e0 - e1 * e1 + e2 * e2 - e3 * e3
-        R[:, 1, 2] = 2.0 * (e2 * e3 - e0 * e1)
-        R[:, 2, 0] = 2.0 * (e1 * e3 - e0 * e2)
-        R[:, 2, 1] = 2.0 * (e2 * e3 + e0 * e1)
-        R[:, 2, 2] = e0 * e0 - e1 * e1 - e2 * e2 + e3 * e3
-        self.rotation = R
-        # world angular velocity 2 G(e) de/dt
-        self.omega = 2.0 * np.stack([-e1 * d0 + e0 * d1 - e3 * d2 + e2 * d3,
-                                     -e2 * d0 + e3 * d1 + e0 * d2 - e1 * d3,
-                                     -e3 * d0 - e2 * d1 + e1 * d2 + e0 * d3], axis=1)
+        e = q[self._ep_idx]
+        n = len(e)
+        # both are bilinear: R in (e, e), omega = 2 G(e) de/dt in (e, de/dt)
+        self.rotation = ((e[:, :, None] * e[:, None, :]).reshape(n, 16)
+                         @ _ROTATION).reshape(n, 3, 3)
+        self.omega = (e[:, :, None] * q_t[self._ep_idx][:, None, :]).reshape(n, 16) @ _OMEGA
 
     def frame(self, body: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Position, rotation, velocity and angular velocity of one body (world)."""
