@@ -266,6 +266,9 @@ def _env_rng_state(env: gym.Env) -> dict[str, Any] | None:
 
 def _check_resumable(path: Path, saved: dict[str, Any], config: TrainConfig) -> None:
     mine = config.to_dict()
+    # a setting added after the checkpoint was written counts with its default value
+    defaults = TrainConfig().to_dict()
+    saved = {**defaults, **saved, "ddpg": {**defaults["ddpg"], **saved.get("ddpg", {})}}
     diffs = [k for k in mine if k not in RESUMABLE_CHANGES and k != "ddpg"
              and mine[k] != saved.get(k)]
     diffs += [f"ddpg.{k}" for k, v in mine["ddpg"].items() if saved["ddpg"].get(k) != v]
