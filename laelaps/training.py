@@ -66,6 +66,9 @@ def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
                         help="start the actor from this policy file (refine a trained one)")
     parser.add_argument("--actor-delay", type=int, default=0, metavar="N",
                         help="critic-only gradient steps before the actor learns (default 0)")
+    parser.add_argument("--noise-sigma", type=float, default=None, metavar="SIGMA",
+                        help="exploration noise scale in action units (default 0.2, the "
+                             "paper's; smaller when refining a trained actor)")
 
 
 def train_command(args: argparse.Namespace) -> int:
@@ -78,13 +81,17 @@ def train_command(args: argparse.Namespace) -> int:
     scenario, env_fn = _scenario_env(path, args.time_limit, args.start_jitter)
     if args.actor_delay < 0:
         raise CliError(f"--actor-delay must be >= 0 gradient steps, got {args.actor_delay}")
+    if args.noise_sigma is not None and not args.noise_sigma >= 0:
+        raise CliError(f"--noise-sigma must be >= 0, got {args.noise_sigma}")
     if args.init_policy is not None and not Path(args.init_policy).is_file():
         raise CliError(f"--init-policy: no policy file {args.init_policy}")
     base = TrainConfig()
     config = replace(base, total_steps=args.steps or base.total_steps,
                      eval_interval=args.eval_interval or base.eval_interval,
                      parallel_eval=not args.serial, init_policy=args.init_policy,
-                     ddpg=replace(base.ddpg, seed=args.seed, actor_delay=args.actor_delay))
+                     ddpg=replace(base.ddpg, seed=args.seed, actor_delay=args.actor_delay,
+                                  ou_sigma=(base.ddpg.ou_sigma if args.noise_sigma is None
+                                            else args.noise_sigma)))
     out = Path(args.out) if args.out else Path(TRAIN_OUT) / f"train-{scenario.name}"
     result = train(env_fn, config, out, resume=args.resume)
     print(f"trained {scenario.name}: best evaluation reward {result_best(result)}")

@@ -90,3 +90,25 @@ def test_demo_runs_the_shipped_policy_when_there_is_one(tmp_path, capsys, monkey
     folder = Path(out.strip().splitlines()[-1])
     assert "the shipped policy" in out and (folder / "evaluation.json").is_file()
     assert (folder / "com_path.png").is_file()
+
+
+def test_train_refines_the_shipped_policy(tmp_path, capsys):
+    out = tmp_path / "refine"
+    code = main(["train", TASK, "--steps", "2", "--eval-interval", "2", "--serial",
+                 "--time-limit", "1", "--init-policy", str(ROOT / "policies" / "ramp_up_10.pt"),
+                 "--actor-delay", "5", "--noise-sigma", "0.05", "--out", str(out)])
+    assert code == 0
+    config = json.loads((out / "config.json").read_text())
+    assert config["init_policy"].endswith("ramp_up_10.pt")
+    assert config["ddpg"]["actor_delay"] == 5 and config["ddpg"]["ou_sigma"] == 0.05
+
+
+@pytest.mark.parametrize("args, match", [
+    (["--init-policy", "no/such.pt"], "--init-policy: no policy file no/such.pt"),
+    (["--actor-delay", "-1"], "--actor-delay must be >= 0"),
+    (["--noise-sigma", "-0.1"], "--noise-sigma must be >= 0"),
+])
+def test_bad_refine_options_are_one_line_errors(tmp_path, capsys, args, match):
+    assert main(["train", TASK, "--out", str(tmp_path / "x"), *args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and match in err[0]
