@@ -94,7 +94,7 @@ def test_demo_runs_the_shipped_policy_when_there_is_one(tmp_path, capsys, monkey
 
 def test_train_refines_the_shipped_policy(tmp_path, capsys):
     out = tmp_path / "refine"
-    code = main(["train", TASK, "--steps", "2", "--eval-interval", "2", "--serial",
+    code = main(["train", TASK, "--steps", "1", "--eval-interval", "1", "--serial",
                  "--time-limit", "1", "--init-policy", str(ROOT / "policies" / "ramp_up_10.pt"),
                  "--actor-delay", "5", "--noise-sigma", "0.05", "--out", str(out)])
     assert code == 0
