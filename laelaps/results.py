@@ -236,7 +236,7 @@ def write_results(
     outcome = outcome or RunOutcome()
     header = (f"Scenario {scenario.name}, resolved from {scenario.path}\n"
               f"written by laelaps on {_dt.datetime.now().isoformat(timespec='seconds')}")
-    from cosim.scenario import dump_toml
+    from cosim.toml_writer import dump_toml
 
     write_atomic(folder / "scenario.toml", dump_toml(scenario.resolved(master), header))
     recorder.to_npz(folder / "signals.npz")

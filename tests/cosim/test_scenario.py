@@ -16,10 +16,10 @@ from cosim import Component, ConfigurationError, Master, real
 from cosim.scenario import (
     ScenarioError,
     _quote,
-    dump_toml,
     load_scenario,
     read_scenario,
 )
+from cosim.toml_writer import dump_toml
 
 HERE = __name__  # the import path of this module, for "module:Class" in scenarios
 PROPERTY = settings(max_examples=60, deadline=None, derandomize=True,
@@ -616,38 +616,6 @@ def test_property_the_resolved_form_reads_back_to_the_same_system(
     assert b.components["source"].parameters == {"level": level}
     assert b.components["lag"].parameters == {"tau": tau, "gain": 1.0}
     assert again.scenario.resolved(again) == resolved
-
-
-# ---------------------------------------------------------------------- the TOML writer
-_keys = st.text(st.characters(blacklist_categories=("Cs",)), max_size=6)
-_plain = st.one_of(
-    st.booleans(), st.integers(-2**63, 2**63 - 1), st.floats(allow_nan=False),
-    st.text(st.characters(blacklist_categories=("Cs",)), max_size=10),
-)
-_documents = st.recursive(
-    st.dictionaries(_keys, _plain, max_size=4),
-    lambda inner: st.dictionaries(
-        _keys, st.one_of(_plain, inner, st.lists(inner, max_size=3),
-                         st.lists(_plain, max_size=3)), max_size=4),
-    max_leaves=12,
-)
-
-
-@settings(max_examples=200, deadline=None, derandomize=True)
-@given(_documents)
-def test_property_dump_toml_round_trips(doc):
-    assert tomllib.loads(dump_toml(doc, header="a comment\nand another")) == doc
-
-
-def test_dump_toml_puts_top_level_keys_first():
-    text = dump_toml({"simulation": {"step_size": 0.001}, "connections": [["a.b", "c.d"]]})
-    assert text.index("connections") < text.index("[simulation]")
-    long = {"variables": [f"plant.LF.hip.variable_{i}" for i in range(40)]}
-    text = dump_toml(long)
-    assert len(text.splitlines()) == 42 and max(len(x) for x in text.splitlines()) < 100
-    assert tomllib.loads(text) == long
-    with pytest.raises(TypeError, match="cannot write a set"):
-        dump_toml({"x": {1, 2}})
 
 
 # ---------------------------------------------------------------------- an FMU in a scenario
