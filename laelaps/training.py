@@ -116,6 +116,9 @@ def _add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--start-jitter", type=float, default=0.21, metavar="S",
                         help="seeded random start, 0..S s of neutral trotting before each "
                              "episode (default 0.21 s, one gait cycle; 0: identical starts)")
+    parser.add_argument("--workers", type=int, default=1, metavar="N",
+                        help="run the episodes in N processes (default 1); each episode "
+                             "depends on its seed only, so the report is the same")
     parser.add_argument("--out", metavar="DIR", default="runs",
                         help="folder that receives the result folder (default: runs/)")
 
@@ -123,7 +126,8 @@ def _add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
 def evaluate_command(args: argparse.Namespace) -> int:
     """Evaluate a policy on seeded episodes; write evaluation.json; print the folder last."""
     folder, report = run_evaluation(args.policy, Path(args.scenario), args.episodes, args.seed,
-                                    args.time_limit, args.start_jitter, Path(args.out))
+                                    args.time_limit, args.start_jitter, Path(args.out),
+                                    workers=args.workers)
     print(f"{report['policy_label']} on {Path(args.scenario).stem}: success "
           f"{report['success_rate']:.0%} over {report['episodes']} episodes, mean distance "
           f"{report['mean_distance']:.3f} m")
@@ -133,11 +137,13 @@ def evaluate_command(args: argparse.Namespace) -> int:
 
 def run_evaluation(policy_name: str, scenario_path: Path, episodes: int, seed: int = 0,
                    time_limit: float | None = None, start_jitter: float = 0.21,
-                   out: Path = Path("runs")) -> tuple[Path, dict[str, Any]]:
+                   out: Path = Path("runs"), workers: int = 1) -> tuple[Path, dict[str, Any]]:
     """Evaluate ``policy_name`` (a .pt file or ``"baseline"``); return (folder, report).
 
     The folder (``out/evaluate-<scenario>-<time>``) receives ``evaluation.json`` and each
-    episode's signals.
+    episode's signals. With ``workers`` > 1 the seeds are shared out over that many
+    spawned processes, each with its own environment; an episode depends on its seed
+    alone, so the report equals the serial one (but for the wall times).
     """
     from .results import make_run_folder
 
@@ -145,18 +151,40 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int, seed: i
         raise CliError(f"--episodes must be >= 1, got {episodes}")
     if not start_jitter >= 0:
         raise CliError(f"--start-jitter must be >= 0 s, got {start_jitter}")
+    if workers < 1:
+        raise CliError(f"--workers must be >= 1, got {workers}")
     scenario, env_fn = _scenario_env(scenario_path, time_limit, start_jitter)
-    policy, label = _policy(policy_name)
+    _, label = _policy(policy_name)  # refuses a bad policy file before any work
     folder = make_run_folder(out, f"evaluate-{scenario.name}")
-    env = env_fn()
-    try:
-        report = evaluate(env, policy, range(seed, seed + episodes), folder)
-    finally:
-        env.close()
+    seeds = list(range(seed, seed + episodes))
+    workers = min(workers, episodes)
+    if workers == 1:
+        report = _evaluate_seeds(env_fn, policy_name, seeds, folder)
+    else:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        chunks = [seeds[i::workers] for i in range(workers)]
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+            parts = list(pool.map(_evaluate_seeds, [env_fn] * workers,
+                                  [policy_name] * workers, chunks, [folder] * workers))
+        report = summarize(sorted((e for p in parts for e in p["episode"]),
+                                  key=lambda e: e["seed"]))
     report.update(policy=label, policy_label=label, scenario=str(scenario_path.resolve()),
-                  time_limit=env.config.time_limit, start_jitter=start_jitter)
+                  time_limit=env_fn.config.time_limit, start_jitter=start_jitter)
     write_atomic(folder / "evaluation.json", json.dumps(report, indent=2) + "\n")
     return folder, report
+
+
+def _evaluate_seeds(env_fn: Any, policy_name: str, seeds: list[int],
+                    folder: Path) -> dict[str, Any]:
+    """One process's share of an evaluation: build the env and policy, run ``seeds``."""
+    policy, _ = _policy(policy_name)
+    env = env_fn()
+    try:
+        return evaluate(env, policy, seeds, folder)
+    finally:
+        env.close()
 
 
 def _policy(name: str):
@@ -213,6 +241,11 @@ def evaluate(env: Any, policy: Any, seeds: Any, folder: Path | None = None) -> d
             "max_torque": float(max(np.max(np.abs(t)) for t in torques)) if torques else None,
             "wall_time": time.perf_counter() - began,
         })
+    return summarize(episodes)
+
+
+def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
+    """The evaluation report of a list of episode records (as :func:`evaluate` makes)."""
     n = len(episodes)
     return {
         "episodes": n,

@@ -112,3 +112,18 @@ def test_bad_refine_options_are_one_line_errors(tmp_path, capsys, args, match):
     assert main(["train", TASK, "--out", str(tmp_path / "x"), *args]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and match in err[0]
+
+
+def test_evaluate_in_two_processes_gives_the_serial_report(tmp_path, capsys):
+    reports = {}
+    for workers in ("1", "2"):
+        assert main(["evaluate", "baseline", TASK, "--episodes", "2", "--time-limit", "1",
+                     "--workers", workers, "--out", str(tmp_path / workers)]) == 0
+        folder = last_line(capsys)
+        assert sorted(p.name for p in folder.glob("episode-*.npz")) == ["episode-0.npz",
+                                                                       "episode-1.npz"]
+        reports[workers] = json.loads((folder / "evaluation.json").read_text())
+        for e in reports[workers]["episode"]:
+            e.pop("wall_time")
+    assert reports["1"] == reports["2"]
+    assert main(["evaluate", "baseline", TASK, "--workers", "0"]) == 2
