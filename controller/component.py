@@ -131,6 +131,7 @@ class LaelapsController(Component):
         self._integral = [0.0] * 8
         self._previous = [0.0] * 8
         self._held = [q.hip_start, q.knee_start] * 4
+        self._centres: list[float] | None = None  # (xc, yc) per leg the planner uses
         self._started = False
 
     def _read_parameters(self) -> ControllerParameters:
@@ -184,12 +185,15 @@ class LaelapsController(Component):
         previous = self._previous if self._started else [u[6 * k + 2 + 2 * (m % 2)]
                                                          for k in range(4) for m in range(2)]
         difference = self._difference
+        centres = self._limited_centres(u) if q.centre_rate_limit > 0.0 else None
         out: list[float] = []
         new_held: list[float] = []
         new_integral: list[float] = []
         for leg in range(4):
             j = 6 * leg
             xc, yc, hip_q, hip_w, knee_q, knee_w = u[j:j + 6]
+            if centres is not None:
+                xc, yc = centres[2 * leg], centres[2 * leg + 1]
             if not (math.isfinite(hip_q) and math.isfinite(hip_w) and math.isfinite(knee_q)
                     and math.isfinite(knee_w)):
                 self._fail_on_measurement(t, u, leg)
@@ -216,11 +220,26 @@ class LaelapsController(Component):
             new_held += (hip, knee)
             new_integral += (hip_i, knee_i)
         if commit:
+            if centres is not None:
+                self._centres = centres
             self._held = new_held
             self._integral = new_integral
             self._previous = [u[2], u[4], u[8], u[10], u[14], u[16], u[20], u[22]]
             self._started = True
         return out
+
+    def _limited_centres(self, u: list[float]) -> list[float]:
+        """The centres moved from the last ones toward the inputs by at most one step.
+
+        The first call starts from the inputs themselves; a non-finite input leaves its
+        centre where it is (unlimited, it would make the IK hold its last command).
+        """
+        wanted = [u[6 * leg + k] for leg in range(4) for k in (0, 1)]
+        if self._centres is None:
+            return wanted
+        step = self.parameters.centre_rate_limit * self.parameters.period
+        return [c + max(-step, min(step, w - c)) if math.isfinite(w) else c
+                for c, w in zip(self._centres, wanted, strict=True)]
 
     def _fail_on_measurement(self, t: float, u: list[float], leg: int) -> None:
         for k, name in enumerate(INPUTS_PER_LEG[2:], start=2):
@@ -234,7 +253,7 @@ class LaelapsController(Component):
     def _get_internal_state(self) -> Any:
         return copy.deepcopy({"integral": self._integral, "previous": self._previous,
                               "held": self._held, "started": self._started,
-                              "parameters": self.parameters})
+                              "centres": self._centres, "parameters": self.parameters})
 
     def _set_internal_state(self, internal: Any) -> None:
         state = copy.deepcopy(internal)
@@ -242,6 +261,7 @@ class LaelapsController(Component):
         self._integral = state["integral"]
         self._previous = state["previous"]
         self._held = state["held"]
+        self._centres = state.get("centres")
         self._started = state["started"]
 
 

@@ -82,6 +82,11 @@ class ControllerParameters:
     xc_start, yc_start : float
         Start values of the ellipse-centre inputs, m: the centre a zero action of the
         agent gives (middle of xc in [-0.1, 0.1], yc in [-0.55, -0.50]).
+    centre_rate_limit : float
+        Fastest the ellipse centre the planner uses may move toward its input, m/s per
+        coordinate. 0 (default, the paper's planner): a new centre takes effect at once,
+        so an agent action steps every toe target by up to 0.2 m. At 0.5 m/s a full
+        change of xc takes 0.4 s, two gait cycles.
     """
 
     a: float = SEMI_AXES["paper"][0]
@@ -112,6 +117,7 @@ class ControllerParameters:
     knee_start: float = 0.21644
     xc_start: float = 0.0
     yc_start: float = -0.525
+    centre_rate_limit: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -130,6 +136,8 @@ class ControllerParameters:
                  f"a = {self.a}, b = {self.b}")
         _require(self.sense in (1.0, -1.0), "sense must be +1 (walk forward) or -1",
                  f"sense = {self.sense}")
+        _require(self.centre_rate_limit >= 0.0, "centre_rate_limit must be >= 0 m/s",
+                 f"centre_rate_limit = {self.centre_rate_limit}")
         _require(self.l1 > 0.0 and self.l2 > 0.0, "link lengths l1, l2 must be > 0 m",
                  f"l1 = {self.l1}, l2 = {self.l2}")
         _require(0.0 <= self.workspace_margin < 0.5 * min(self.l1, self.l2),
@@ -200,6 +208,9 @@ PARAMETER_VARIABLES: dict[str, tuple[str, str, str]] = {
     "trajectory.a": ("a", "m", "horizontal semi-axis of the toe ellipse"),
     "trajectory.b": ("b", "m", "vertical semi-axis of the toe ellipse"),
     "trajectory.omega": ("omega", "rad/s", "angular rate of the toe along the ellipse"),
+    "trajectory.centre_rate_limit": ("centre_rate_limit", "m/s",
+                                     "fastest move of the ellipse centre toward its input "
+                                     "(0: at once)"),
     "trajectory.sense": ("sense", "", "+1 walks forward (+x), -1 is eq. 4 as printed"),
     **{f"{leg}.trajectory.phase": (f"phase_{leg}", "rad", f"ellipse phase of {leg}")
        for leg in LEGS},

@@ -224,3 +224,40 @@ def test_trajectory_time_is_the_cosimulation_time() -> None:
     q = c.parameters
     x, y = toe_target(0.5, q.xc_start, q.yc_start, q.phase_LH, q.a, q.b, q.omega, q.sense)
     assert (c.get("LH.toe.x_ref"), c.get("LH.toe.y_ref")) == pytest.approx((x, y), abs=1e-15)
+
+
+def test_centre_rate_limit_moves_the_centre_at_that_rate() -> None:
+    limited = started(LaelapsController(centre_rate_limit=0.5))
+    free = started(LaelapsController())
+    run(limited, 5), run(free, 5)
+    for c in (limited, free):
+        c.set("LF.toe.xc", 0.08)   # a step of 0.08 m
+        c.set("RH.toe.yc", -0.50)  # and of 0.025 m
+    lag_x, lag_y = [], []
+    for _ in range(200):
+        run(limited, 1), run(free, 1)
+        # the target is the centre plus the same ellipse point: the difference is the lag
+        lag_x.append(free.get("LF.toe.x_ref") - limited.get("LF.toe.x_ref"))
+        lag_y.append(limited.get("RH.toe.y_ref") - free.get("RH.toe.y_ref"))
+    k = np.arange(1, 201)
+    np.testing.assert_allclose(lag_x, np.maximum(0.08 - 0.5e-3 * k, 0.0), atol=1e-12)
+    np.testing.assert_allclose(lag_y, -np.maximum(0.025 - 0.5e-3 * k, 0.0), atol=1e-12)
+    # a non-finite centre leaves the planner's centre where it was
+    limited.set("LF.toe.xc", math.nan)
+    before = limited.get_state().internal["centres"]
+    run(limited, 3)
+    assert limited.get_state().internal["centres"] == before
+
+
+def test_centre_rate_limit_is_state_and_a_parameter() -> None:
+    c = started(LaelapsController(centre_rate_limit=0.2))
+    assert c.get("trajectory.centre_rate_limit") == 0.2
+    run(c, 3)
+    c.set("LF.toe.xc", 0.1)
+    run(c, 10)
+    snap = c.get_state()
+    first = run(c, 20)
+    c.set_state(snap)
+    np.testing.assert_array_equal(run(c, 20), first)
+    with pytest.raises(ConfigurationError, match="centre_rate_limit must be >= 0"):
+        LaelapsController(centre_rate_limit=-1.0)
