@@ -1,7 +1,7 @@
 """Where a plant step's time goes outside Exudyn's solver: us per call, side by side.
 
-Times, on a started plant (full and reduced) after a short PD swing, best of 5 x 300
-calls each:
+Times, on a started plant (full and reduced) after 20 ms of free fall onto its toes,
+best of 5 x 300 calls each:
 
 - reading every body frame through ``plant.readout.BodyFrames`` (the shipped path) and
   through one Exudyn output call per body and quantity (``GetObjectOutputBody``),
@@ -24,7 +24,6 @@ import numpy as np
 
 from controller import LaelapsController
 from plant import LaelapsPlant
-from tests.plant.helpers import run_pd, started, swing
 
 
 def per_call_us(fn: Callable[[], object], calls: int = 300, repeats: int = 5) -> float:
@@ -36,6 +35,17 @@ def per_call_us(fn: Callable[[], object], calls: int = 300, repeats: int = 5) ->
             fn()
         best = min(best, (time.perf_counter() - began) / calls)
     return best * 1e6
+
+
+def started_plant(reduced: bool) -> LaelapsPlant:
+    """A plant through the FMI start-up, stepped 20 ms with zero torques."""
+    plant = LaelapsPlant(reduced=reduced)
+    plant.setup_experiment(0.0)
+    plant.enter_initialization_mode()
+    plant.exit_initialization_mode()
+    for k in range(20):
+        plant.do_step(k * 1e-3, 1e-3)
+    return plant
 
 
 def exudyn_frames(plant: LaelapsPlant) -> None:
@@ -57,8 +67,7 @@ def main() -> None:
 
     rows = []
     for reduced in (False, True):
-        plant = started(LaelapsPlant(reduced=reduced))
-        run_pd(plant, 0.02, swing())
+        plant = started_plant(reduced)
         tau = np.linspace(-5.0, 5.0, 8)
         label = "reduced" if reduced else "full"
         n = len(plant.body_list())
