@@ -78,13 +78,13 @@ def train_command(args: argparse.Namespace) -> int:
     path = Path(args.scenario)
     if not args.start_jitter >= 0:
         raise CliError(f"--start-jitter must be >= 0 s, got {args.start_jitter}")
-    scenario, env_fn = _scenario_env(path, args.time_limit, args.start_jitter)
     if args.actor_delay < 0:
         raise CliError(f"--actor-delay must be >= 0 gradient steps, got {args.actor_delay}")
     if args.noise_sigma is not None and not args.noise_sigma >= 0:
         raise CliError(f"--noise-sigma must be >= 0, got {args.noise_sigma}")
     if args.init_policy is not None and not Path(args.init_policy).is_file():
         raise CliError(f"--init-policy: no policy file {args.init_policy}")
+    scenario, env_fn = _scenario_env(path, args.time_limit, args.start_jitter)
     base = TrainConfig()
     config = replace(base, total_steps=args.steps or base.total_steps,
                      eval_interval=args.eval_interval or base.eval_interval,
