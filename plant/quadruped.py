@@ -375,11 +375,11 @@ class ExudynLegged(Component):
         d = (toe - p_b - self._hip_local @ R.T) @ R   # R.T @ (toe - hip), per leg
         v[self._refs_toe_x] = d[:, 0]
         v[self._refs_toe_y] = d[:, 2]
-        self._toe_world = toe
         terrain, radius = self.terrain, self.params.leg.toe_radius
         k, c = self.contact_stiffness, self.contact_damping
+        self._toe_gaps = gaps = [terrain.signed_distance(p) - radius for p in toe]
         for i, ref in enumerate(self._refs_contact):
-            gap = terrain.signed_distance(toe[i]) - radius
+            gap = gaps[i]
             if gap < 0.0:
                 w_t, a = W[t[i]], arm[i]
                 vel = V[t[i]] + cross(w_t, a)
@@ -456,8 +456,7 @@ class ExudynLegged(Component):
                              f"the body went below the ground (z = {p[2]:.3f} m at x = "
                              f"{p[0]:.3f} m)")
         r = self.params.leg.toe_radius
-        for leg, toe in zip(self.legs, self._toe_world, strict=True):
-            gap = self.terrain.signed_distance(toe) - r
+        for leg, gap in zip(self.legs, self._toe_gaps, strict=True):  # from _write_outputs
             if gap < -0.5 * r:
                 raise StepFailed(self.instance_name, t,
                                  f"{leg} toe sank {-gap * 1000:.1f} mm into the ground")
