@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any, NoReturn
 
 from .component import Component
 from .errors import ConfigurationError
-from .toml_writer import _toml_key
+from .toml_writer import toml_key
 from .variables import Causality
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -763,7 +763,7 @@ def _key_of(message: str, pairs: list[tuple[tuple[str, str], str]]) -> str:
 
 def _quote(key: str) -> str:
     """A key as TOML writes it in a dotted path: bare when it can be, else quoted."""
-    return _toml_key(key)
+    return toml_key(key)
 
 
 def _join(prefix: str, key: str) -> str:

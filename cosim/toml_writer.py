@@ -12,7 +12,7 @@ import re
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["dump_toml"]
+__all__ = ["dump_toml", "toml_key"]
 
 _LINE = 100  # longer arrays are written one item a line
 _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+\Z")
@@ -54,23 +54,24 @@ def _emit_table(table: Mapping[str, Any], path: tuple[str, ...], lines: list[str
     if header is not None and (inline or not table or header.startswith("[[")):
         lines += ["", header]  # a table holding only sub-tables needs no header of its own
     for key, value in inline:
-        line = f"{_toml_key(key)} = {_toml_value(value)}"
+        line = f"{toml_key(key)} = {_toml_value(value)}"
         if len(line) > _LINE and isinstance(value, list | tuple):  # one item a line
             items = "".join(f"\n    {_toml_value(v)}," for v in value)
-            line = f"{_toml_key(key)} = [{items}\n]"
+            line = f"{toml_key(key)} = [{items}\n]"
         lines.append(line)
     for key, value in table.items():
-        dotted = ".".join(_toml_key(k) for k in (*path, key))
+        dotted = ".".join(toml_key(k) for k in (*path, key))
         if isinstance(value, dict) and value:
             _emit_table(value, (*path, key), lines, f"[{dotted}]")
     for key, value in table.items():
-        dotted = ".".join(_toml_key(k) for k in (*path, key))
+        dotted = ".".join(toml_key(k) for k in (*path, key))
         if _is_table_array(value):
             for item in value:
                 _emit_table(item, (*path, key), lines, f"[[{dotted}]]")
 
 
-def _toml_key(key: str) -> str:
+def toml_key(key: str) -> str:
+    """A key as TOML writes it: bare when it can be, else a quoted string."""
     if not isinstance(key, str):
         raise TypeError(f"TOML keys are strings, got {key!r}")
     return key if _BARE_KEY.match(key) else _toml_string(key)
@@ -106,6 +107,6 @@ def _toml_value(value: Any) -> str:
     if isinstance(value, list | tuple):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     if isinstance(value, Mapping):
-        items = ", ".join(f"{_toml_key(k)} = {_toml_value(v)}" for k, v in value.items())
+        items = ", ".join(f"{toml_key(k)} = {_toml_value(v)}" for k, v in value.items())
         return "{ " + items + " }" if items else "{}"
     raise TypeError(f"cannot write a {type(value).__name__} as TOML: {value!r}")
