@@ -1,6 +1,7 @@
 """Plant speed: wall seconds per simulated second, plant + controller.
 
-Cases: the full and the reduced plant with the LaelapsController through the master
+Cases: the full and the reduced plant, and the reduced robot in minimal coordinates
+(``plant.MinimalPlant``, no Exudyn), with the LaelapsController through the master
 (Gauss-Seidel, 1 ms), on flat ground and on the 10 deg ramp, and the same full model
 stepped monolithically: one Exudyn ``SolveDynamic`` over the whole run, the controller
 called from Exudyn's pre-step function every 1 ms. Open-loop trot (fixed ellipse
@@ -26,7 +27,7 @@ import exudyn as exu
 
 from controller import LaelapsController
 from cosim.master import Master, matching_connections
-from plant import LaelapsPlant
+from plant import LaelapsPlant, MinimalPlant
 from plant.laelaps import LEGS
 
 STEP = 1.0e-3
@@ -37,14 +38,23 @@ CASES = {
     "full-ramp10": dict(terrain="ramp", ramp_angle_deg=10.0, start_x=0.3),
     "reduced-flat": dict(terrain="flat", reduced=True),
     "reduced-ramp10": dict(terrain="ramp", ramp_angle_deg=10.0, start_x=0.3, reduced=True),
+    "minimal-flat": dict(terrain="flat"),
+    "minimal-ramp10": dict(terrain="ramp", ramp_angle_deg=10.0, start_x=0.3),
     "monolithic-full-flat": dict(terrain="flat"),
     "monolithic-full-ramp10": dict(terrain="ramp", ramp_angle_deg=10.0, start_x=0.3),
 }
 
 
-def through_master(options: dict, seconds: float) -> tuple[float, float, float, int, int]:
+def through_master(options: dict, seconds: float, kind: type = LaelapsPlant
+                   ) -> tuple[float, float, float, int, int]:
     """Wall and CPU s per simulated s, final body x, Newton iterations, Jacobians."""
-    plant = LaelapsPlant(**options)
+    plant = kind(**options)
+    if kind is MinimalPlant:   # compile (or load) the jitted kernel outside the timing
+        warm = MinimalPlant(**options)
+        warm.setup_experiment(0.0)
+        warm.enter_initialization_mode()
+        warm.exit_initialization_mode()
+        warm.do_step(0.0, STEP)
     comps = {"plant": plant, "controller": LaelapsController()}
     conns = (matching_connections(comps, "controller", "plant")
              + matching_connections(comps, "plant", "controller"))
@@ -56,6 +66,8 @@ def through_master(options: dict, seconds: float) -> tuple[float, float, float, 
     began, cpu = time.perf_counter(), time.process_time()
     master.run(seconds)
     wall, cpu = time.perf_counter() - began, time.process_time() - cpu
+    if kind is MinimalPlant:
+        return wall / seconds, cpu / seconds, master.get("plant.body.x"), 0, 0
     it = plant._solver.solver.it
     return (wall / seconds, cpu / seconds, master.get("plant.body.x"), it.newtonStepsCount,
             it.newtonJacobiCount)
@@ -167,8 +179,12 @@ def main(argv: list[str] | None = None) -> None:
     results = {}
     for name in names:
         opts = {**CASES[name], **extra}
-        run = monolithic if name.startswith("monolithic") else through_master
-        rate, cpu, x, its, jacs = run(opts, args.seconds)
+        if name.startswith("monolithic"):
+            rate, cpu, x, its, jacs = monolithic(opts, args.seconds)
+        else:
+            opts.pop("reduced", None) if name.startswith("minimal") else None
+            kind = MinimalPlant if name.startswith("minimal") else LaelapsPlant
+            rate, cpu, x, its, jacs = through_master(opts, args.seconds, kind)
         results[name] = (rate, cpu)
         print(f"{name:26s} {rate:14.3f} {cpu:13.3f} {x:11.3f} {its:11d} {jacs:10d}", flush=True)
     for terrain in ("flat", "ramp10"):

@@ -88,6 +88,47 @@ class Terrain:
         # distance to the segment's plane through (x_i, z_i)
         return (z - self.z[i]) * math.cos(a) - (x - self.x[i]) * math.sin(a)
 
+    def closest(self, p: np.ndarray) -> tuple[float, float, float]:
+        """Signed distance of point p from the profile, and the contact normal there.
+
+        The distance in the x-z plane from p to the polyline: the segment under p and
+        its two neighbours, so that near a concave crease (a ramp's foot) p sees both
+        faces, and above a convex crease (a ramp's top) the crease itself, with the
+        normal pointing from the crease to p. Positive above the ground.
+
+        Returns
+        -------
+        distance : float
+            m, negative below the surface.
+        nx, nz : float
+            Unit normal of the contact (world x and z components).
+        """
+        x, z = float(p[0]), float(p[2])
+        i = self._segment(x)
+        last = len(self.x) - 2
+        side = 1.0 if self.signed_distance(p) >= 0.0 else -1.0
+        best_r, best_nx, best_nz = math.inf, 0.0, 1.0
+        for j in (i, i - 1, i + 1):
+            if j < 0 or j > last:
+                continue
+            x0, z0, x1, z1 = self.x[j], self.z[j], self.x[j + 1], self.z[j + 1]
+            dx, dz = x1 - x0, z1 - z0
+            length2 = dx * dx + dz * dz
+            inv = 1.0 / math.sqrt(length2)
+            nx, nz = -dz * inv, dx * inv
+            t = ((x - x0) * dx + (z - z0) * dz) / length2
+            if (0.0 <= t <= 1.0) or (t < 0.0 and j == 0) or (t > 1.0 and j == last):
+                r = abs((x - x0) * nx + (z - z0) * nz)  # over the face: the plane distance
+            else:                                        # beyond the face: its end point
+                cx, cz = (x0, z0) if t < 0.0 else (x1, z1)
+                ex, ez = x - cx, z - cz
+                r = math.sqrt(ex * ex + ez * ez)
+                if side > 0.0 and r > 1e-12:
+                    nx, nz = ex / r, ez / r
+            if r < best_r:
+                best_r, best_nx, best_nz = r, nx, nz
+        return side * best_r, best_nx, best_nz
+
     def _rise(self, i: int) -> float:
         return (self.z[i + 1] - self.z[i]) / (self.x[i + 1] - self.x[i])
 
