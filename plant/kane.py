@@ -433,16 +433,98 @@ def advance(p, R, ang, u, torque, h, substeps, gravity, mass, trunk_I, femur_I0,
     return np.all(np.isfinite(u)) and np.all(np.isfinite(p))
 
 
+# ---------------------------------------------------------------------- packed interface
+# Calls from Python cost about 2 us per array argument (numba unboxes each one), more
+# than the arithmetic of a step: the component passes three arrays. The model's
+# constants are packed into one float vector; these slices say where each one is.
+MODEL = {name: slice(a, b) for name, a, b in (
+    ("mass", 0, 9), ("trunk_I", 9, 18), ("femur_I0", 18, 27), ("tibia_I0", 27, 36),
+    ("hips", 36, 48), ("femur_com", 48, 51), ("tibia_com", 51, 54), ("toe2", 54, 56),
+    ("l1", 56, 57), ("gravity", 57, 58), ("half_width", 58, 59), ("radius", 59, 60),
+    ("k", 60, 61), ("c", 61, 62), ("mu", 62, 63), ("zone", 63, 64),
+    ("torque_limit", 64, 72), ("speed_limit", 72, 80), ("speed_band", 80, 81),
+    ("motor_limits", 81, 82), ("knee_offset", 82, 83), ("trunk_com", 83, 86))}
+MODEL_SIZE = 86
+STATE = {"p": slice(0, 3), "R": slice(3, 12), "ang": slice(12, 20), "u": slice(20, 34)}
+STATE_SIZE = 34
+OUT_SIZE = 7 * NL + 12 + 8 + NL + 1
+"""Outputs per leg (hip angle, hip rate, knee angle, knee rate, toe x, toe y, normal
+force), body (x, y, z, roll, pitch, yaw, wx, wy, wz, vx, vy, vz), applied torques (8),
+toe gaps (m) and the body reference point's height above the ground (m)."""
+
+
 @njit(cache=True)
-def toe_state(p, R, ang, u, hips, femur_com, tibia_com, toe2, l1, tx, tz, half_width, radius,
-              k, c, mu, zone):
-    """Toes relative to the trunk CoM (body frame, m), normal forces (N) and gaps (m)."""
+def _unpack_state(state):
+    return (state[0:3], state[3:12].reshape((3, 3)), state[12:20], state[20:34])
+
+
+@njit(cache=True)
+def _motor(command, speed, model):
+    """Saturation and speed limit (plant.actuator.applied_torque, the same law)."""
+    out = np.empty(8)
+    limit, vmax, band = model[64:72], model[72:80], model[80]
+    for i in range(8):
+        tau = min(max(command[i], -limit[i]), limit[i])
+        if model[81] != 0.0 and tau * speed[i] > 0.0:
+            width = max(band * vmax[i], 1e-9)
+            avail = limit[i] * min(max((vmax[i] - abs(speed[i])) / width, 0.0), 1.0)
+            tau = min(max(tau, -avail), avail)
+        out[i] = tau
+    return out
+
+
+@njit(cache=True)
+def outputs(state, model, terrain, torque, out):
+    """Write the outputs of ``state`` into ``out`` (layout: ``OUT_SIZE``)."""
+    p, R, ang, u = _unpack_state(state)
+    hips = model[36:48].reshape((NL, 3))
     S, J, a_bias, omega, alpha_bias, toe, toe_J, knee = kinematics(
-        R, ang, u, hips, femur_com, tibia_com, toe2, l1)
+        R, ang, u, hips, model[48:51], model[51:54], model[54:56], model[56])
     toe_world = np.zeros((NL, 3))
     toe_vel = np.zeros((NL, 3))
     for leg in range(NL):
         toe_world[leg] = p + _mv(R, toe[leg])
         toe_vel[leg] = _mv(R, _mv(toe_J[leg], u))
-    F, Fn, gaps, C, K = contact(toe_world, toe_vel, tx, tz, half_width, radius, k, c, mu, zone)
-    return toe, Fn, gaps
+    F, Fn, gaps, C, K = contact(toe_world, toe_vel, terrain[0], terrain[1], model[58],
+                                model[59], model[60], model[61], model[62], model[63])
+    for leg in range(NL):
+        o = 7 * leg
+        out[o] = ang[2 * leg]
+        out[o + 1] = u[6 + 2 * leg]
+        out[o + 2] = ang[2 * leg + 1] + model[82]
+        out[o + 3] = u[7 + 2 * leg]
+        out[o + 4] = toe[leg, 0] - hips[leg, 0]
+        out[o + 5] = toe[leg, 2] - hips[leg, 2]
+        out[o + 6] = Fn[leg]
+    b = 7 * NL
+    out[b:b + 3] = p
+    out[b + 3] = math.atan2(R[2, 1], R[2, 2])
+    out[b + 4] = math.asin(max(-1.0, min(1.0, -R[2, 0])))
+    out[b + 5] = math.atan2(R[1, 0], R[0, 0])
+    out[b + 6:b + 9] = u[3:6]
+    out[b + 9:b + 12] = u[0:3]
+    out[b + 12:b + 20] = torque
+    out[b + 20:b + 24] = gaps
+    body = p - _mv(R, model[83:86])          # the body's reference point (world)
+    out[b + 24] = terrain_closest(body[0], body[2], terrain[0], terrain[1])[0]
+    return 0
+
+
+@njit(cache=True)
+def step(state, command, model, terrain, h, substeps, out):
+    """Motor model, ``substeps`` integration steps of ``h`` s, then the outputs.
+
+    Returns 0, or 1 when the state stopped being finite (or the step's matrix singular).
+    """
+    p, R, ang, u = _unpack_state(state)
+    speed = np.empty(8)
+    for i in range(8):
+        speed[i] = u[6 + i]
+    torque = _motor(command, speed, model)
+    ok = advance(p, R, ang, u, torque, h, substeps, model[57], model[0:9],
+                 model[9:18].reshape((3, 3)), model[18:27].reshape((3, 3)),
+                 model[27:36].reshape((3, 3)), model[36:48].reshape((NL, 3)), model[48:51],
+                 model[51:54], model[54:56], model[56], terrain[0], terrain[1], model[58],
+                 model[59], model[60], model[61], model[62], model[63])
+    outputs(state, model, terrain, torque, out)
+    return 0 if ok else 1

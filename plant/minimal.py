@@ -37,10 +37,9 @@ from cosim.component import Component
 from cosim.errors import ConfigurationError, StepFailed
 
 from . import kane
-from .actuator import applied_torque
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, LinkParameters, leg_forward_kinematics
 from .leg import LINK_TO_BASE
-from .quadruped import body_variables, euler_zyx, leg_variables, local_variables
+from .quadruped import body_variables, leg_variables, local_variables
 from .terrain import Terrain, make_terrain
 
 
@@ -205,55 +204,54 @@ class MinimalPlant(Component):
         self.start_x = float(start_x)
         super().__init__(leg_variables(self._legs) + body_variables()
                          + local_variables(self._legs), model_name=name or type(self).__name__,
-                         description="Laelaps II, reduced, in minimal coordinates (numpy)")
-        a = self.params.actuator
-        n = len(self._legs)
-        self._torque_limit = np.tile([a.hip_torque_limit, a.knee_torque_limit], n)
-        self._speed_limit = np.tile([a.hip_speed_limit, a.knee_speed_limit], n)
+                         description="Laelaps II, reduced, in minimal coordinates (numba)")
         ref = self._ref
-
-        def refs(q: str) -> np.ndarray:
-            return np.array([ref[f"{leg}.{q}"] for leg in self._legs], dtype=int)
-
         self._in_refs = np.array([ref[f"{leg}.{j}.torque"] for leg in self._legs
                                   for j in ("hip", "knee")])
-        self._vel_refs = np.array([ref[f"{leg}.{j}.velocity"] for leg in self._legs
-                                   for j in ("hip", "knee")])
-        self._angle_refs = np.array([ref[f"{leg}.{j}.angle"] for leg in self._legs
-                                     for j in ("hip", "knee")])
-        self._applied_refs = np.array([ref[f"{leg}.{j}.torque_applied"] for leg in self._legs
-                                       for j in ("hip", "knee")])
         self.legs = {leg: i for i, leg in enumerate(self._legs)}   # name -> index
-        self._refs_toe_x, self._refs_toe_y = refs("toe.x"), refs("toe.y")
-        self._refs_contact = refs("toe.contact_force")
-        self._refs_body = np.array([ref[f"body.{q}"] for q in (
-            "x", "y", "z", "roll", "pitch", "yaw", "wx", "wy", "wz", "vx", "vy", "vz")])
         self._build()
 
     # ------------------------------------------------------------------ model
     def _build(self) -> None:
-        bp, lp = self.params.body, self.params.leg
+        bp, lp, ap = self.params.body, self.params.leg, self.params.actuator
         trunk, femur, tibia = reduced_masses(self.params, self.rotor_inertia)
         self.masses = (trunk, femur, tibia)
         self._com_local = trunk.com.copy()            # trunk CoM in the body frame, m
         self._offset = lp.line_offset
         self._hips = np.array([bp.hip_position(leg) for leg in self._legs]) - trunk.com
-        self._l1 = lp.femur_length
-        self._femur_com = femur.com.copy()
-        self._tibia_com = tibia.com.copy()
-        self._toe2 = lp.toe_in_tibia()
         n = len(self._legs)
-        self._ndof = 6 + 2 * n
-        # inertia of each link at zero angle, in the body frame (link z = body -y)
-        self._femur_I0 = LINK_TO_BASE @ femur.inertia @ LINK_TO_BASE.T
-        self._tibia_I0 = LINK_TO_BASE @ tibia.inertia @ LINK_TO_BASE.T
-        self._trunk_I = trunk.inertia
         self._mass = np.concatenate([[trunk.mass], np.full(n, femur.mass),
                                      np.full(n, tibia.mass)])
         self._total_mass = float(self._mass.sum())
-        self._terrain_x = np.asarray(self.terrain.x, dtype=float)
-        self._terrain_z = np.asarray(self.terrain.z, dtype=float)
-        self._u = np.zeros(self._ndof)
+        model = np.zeros(kane.MODEL_SIZE)
+        m = kane.MODEL
+        model[m["mass"]] = self._mass
+        model[m["trunk_I"]] = trunk.inertia.ravel()
+        # link inertias at zero angle, in the body frame (link z = body -y)
+        model[m["femur_I0"]] = (LINK_TO_BASE @ femur.inertia @ LINK_TO_BASE.T).ravel()
+        model[m["tibia_I0"]] = (LINK_TO_BASE @ tibia.inertia @ LINK_TO_BASE.T).ravel()
+        model[m["hips"]] = self._hips.ravel()
+        model[m["femur_com"]] = femur.com
+        model[m["tibia_com"]] = tibia.com
+        model[m["toe2"]] = lp.toe_in_tibia()
+        model[m["l1"]] = lp.femur_length
+        model[m["gravity"]] = self.gravity
+        model[m["half_width"]] = 0.5 * self.terrain.width
+        model[m["radius"]] = lp.toe_radius
+        model[m["k"]] = self.contact_stiffness
+        model[m["c"]] = self.contact_damping
+        model[m["mu"]] = self.friction
+        model[m["zone"]] = self.friction_zone
+        big = 1e300     # no limits: saturation at a value no torque reaches
+        model[m["torque_limit"]] = np.tile([ap.hip_torque_limit, ap.knee_torque_limit], n) \
+            if self.motor_limits else big
+        model[m["speed_limit"]] = np.tile([ap.hip_speed_limit, ap.knee_speed_limit], n)
+        model[m["speed_band"]] = ap.speed_band
+        model[m["motor_limits"]] = 1.0 if self.motor_limits else 0.0
+        model[m["knee_offset"]] = self._offset
+        model[m["trunk_com"]] = trunk.com
+        self._model = model
+        self._terrain_xz = np.array([self.terrain.x, self.terrain.z], dtype=float)
         x0 = self.start_x
         slope = self.terrain.slope(x0)
         _, y = leg_forward_kinematics(self.start_hip, self.start_knee, lp)
@@ -263,50 +261,45 @@ class MinimalPlant(Component):
         R0 = np.array([[math.cos(slope), 0.0, -math.sin(slope)], [0.0, 1.0, 0.0],
                        [math.sin(slope), 0.0, math.cos(slope)]])
         angles = np.tile([self.start_hip, self.start_knee - self._offset], n)
-        self._initial = (base_pos + R0 @ trunk.com, R0, angles, np.zeros(self._ndof))
-        self._set_configuration(*self._initial)
-
-    def _set_configuration(self, p: np.ndarray, R: np.ndarray, angles: np.ndarray,
-                           u: np.ndarray) -> None:
-        self._p = np.array(p, dtype=float)
-        self._R = np.array(R, dtype=float)
-        self._angles = np.array(angles, dtype=float)
-        self._u = np.array(u, dtype=float)
-        self._torque = np.zeros(self._ndof - 6)
-
-    def _geometry(self) -> tuple:
-        return (self._hips, self._femur_com, self._tibia_com, self._toe2, self._l1)
-
-    def _contact_law(self) -> tuple:
-        return (self._terrain_x, self._terrain_z, 0.5 * self.terrain.width,
-                self.params.leg.toe_radius, self.contact_stiffness, self.contact_damping,
-                self.friction, self.friction_zone)
+        initial = np.zeros(kane.STATE_SIZE)
+        st = kane.STATE
+        initial[st["p"]] = base_pos + R0 @ trunk.com
+        initial[st["R"]] = R0.ravel()
+        initial[st["ang"]] = angles
+        self._initial = initial
+        self._state = initial.copy()
+        # views into the state, for the Python-side helpers
+        self._p = self._state[st["p"]]
+        self._R = self._state[st["R"]].reshape(3, 3)
+        self._angles = self._state[st["ang"]]
+        self._u = self._state[st["u"]]
+        self._torque = np.zeros(2 * n)
+        self._out = np.zeros(kane.OUT_SIZE)
+        ref = self._ref
+        self._out_refs = np.array(
+            [ref[f"{leg}.{q}"] for leg in self._legs for q in (
+                "hip.angle", "hip.velocity", "knee.angle", "knee.velocity", "toe.x", "toe.y",
+                "toe.contact_force")]
+            + [ref[f"body.{q}"] for q in ("x", "y", "z", "roll", "pitch", "yaw", "wx", "wy",
+                                          "wz", "vx", "vy", "vz")]
+            + [ref[f"{leg}.{j}.torque_applied"] for leg in self._legs for j in ("hip", "knee")])
+        self._gap_slice = slice(len(self._out_refs), len(self._out_refs) + n)
 
     def _kinematics(self) -> tuple:
-        return kane.kinematics(self._R, self._angles, self._u, *self._geometry())
+        m = kane.MODEL
+        return kane.kinematics(self._R, self._angles, self._u,
+                               self._model[m["hips"]].reshape(-1, 3), self._model[m["femur_com"]],
+                               self._model[m["tibia_com"]], self._model[m["toe2"]],
+                               float(self._model[m["l1"]][0]))
 
     # ------------------------------------------------------------------ outputs
     def _write_outputs(self) -> None:
-        v = self._values
-        toe, Fn, gaps = kane.toe_state(self._p, self._R, self._angles, self._u,
-                                       *self._geometry(), *self._contact_law())
-        self._gaps = gaps
-        R, u, a = self._R, self._u, self._angles
-        v[self._angle_refs[0::2]] = a[0::2]
-        v[self._angle_refs[1::2]] = a[1::2] + self._offset
-        v[self._vel_refs] = u[6:]
-        d = toe - self._hips
-        v[self._refs_toe_x] = d[:, 0]
-        v[self._refs_toe_y] = d[:, 2]
-        v[self._refs_contact] = Fn
-        roll, pitch, yaw = euler_zyx(R)
-        p = self._p
-        v[self._refs_body] = (p[0], p[1], p[2], roll, pitch, yaw, u[3], u[4], u[5],
-                              u[0], u[1], u[2])
+        self._values[self._out_refs] = self._out[:len(self._out_refs)]
 
     # ------------------------------------------------------------------ stepping
     def _on_exit_initialization(self) -> None:
-        self._torque = np.zeros(self._ndof - 6)
+        self._torque = np.zeros(len(self._in_refs))
+        kane.outputs(self._state, self._model, self._terrain_xz, self._torque, self._out)
         self._write_outputs()
 
     def _on_do_step(self, current_time: float, step_size: float) -> None:
@@ -315,53 +308,48 @@ class MinimalPlant(Component):
             bad = self.model_description.by_reference(
                 int(self._in_refs[~np.isfinite(command)][0])).name
             raise StepFailed(self.instance_name, current_time, f"input {bad} is not finite")
-        if self.motor_limits:
-            tau = applied_torque(command, self._values[self._vel_refs], self._torque_limit,
-                                 self._speed_limit, self.params.actuator.speed_band)
-        else:
-            tau = np.asarray(command, dtype=float)
-        self._values[self._applied_refs] = tau
-        self._torque = np.asarray(tau, dtype=float)
         substeps = max(1, round(step_size / self.internal_step))
         if abs(substeps * self.internal_step - step_size) > 1e-9 * step_size:
             raise StepFailed(self.instance_name, current_time,
                              f"step {step_size} s is not a whole multiple of the internal "
                              f"step {self.internal_step} s")
-        ok = kane.advance(self._p, self._R, self._angles, self._u, self._torque,
-                          step_size / substeps, substeps, self.gravity, self._mass,
-                          self._trunk_I, self._femur_I0, self._tibia_I0, *self._geometry(),
-                          *self._contact_law())
-        if not ok:
+        status = kane.step(self._state, command, self._model, self._terrain_xz,
+                           step_size / substeps, substeps, self._out)
+        if status != 0:
             raise StepFailed(self.instance_name, current_time,
                              "the state became NaN or inf (or the step's matrix singular)")
         self._write_outputs()
+        self._torque = self._out[len(self._out_refs) - 8:len(self._out_refs)].copy()
         self._check_ground(current_time)
 
     def _check_ground(self, t: float) -> None:
-        body = self._p + self._R @ (-self._com_local)
-        if self.terrain.signed_distance(body) < 0.0:
+        out = self._out
+        if out[-1] < 0.0:
+            body = self._p - self._R @ self._com_local
             raise StepFailed(self.instance_name, t,
                              f"the body went below the ground (z = {body[2]:.3f} m at x = "
                              f"{body[0]:.3f} m)")
+        gaps = out[self._gap_slice]
         r = self.params.leg.toe_radius
-        for leg, gap in zip(self._legs, self._gaps, strict=True):
-            if gap < -0.5 * r:
-                raise StepFailed(self.instance_name, t,
-                                 f"{leg} toe sank {-gap * 1000:.1f} mm into the ground")
+        if gaps.min() < -0.5 * r:
+            i = int(np.argmin(gaps))
+            raise StepFailed(self.instance_name, t,
+                             f"{self._legs[i]} toe sank {-gaps[i] * 1000:.1f} mm into the ground")
 
     # ------------------------------------------------------------------ state
     def _get_internal_state(self) -> Any:
-        return (self._p.copy(), self._R.copy(), self._angles.copy(), self._u.copy(),
-                self._torque.copy())
+        return (self._state.copy(), self._torque.copy(), self._out.copy())
 
     def _set_internal_state(self, internal: Any) -> None:
         if internal is not None:
-            p, R, angles, u, torque = internal
-            self._set_configuration(p, R, angles, u)
+            state, torque, out = internal
+            self._state[:] = state
             self._torque = torque.copy()
+            self._out[:] = out
 
     def _on_reset(self) -> None:
-        self._set_configuration(*self._initial)
+        self._state[:] = self._initial
+        self._torque = np.zeros(len(self._in_refs))
 
     # ------------------------------------------------------------------ physics
     def body_pose(self) -> tuple[np.ndarray, np.ndarray]:
@@ -388,7 +376,10 @@ class MinimalPlant(Component):
         """Mechanical energy, J: kinetic, gravity, contact penalty (no tendon here)."""
         S, J, *_, toe, _, _ = self._kinematics()
         u = self._u
-        inertia = kane.inertias(self._angles, self._trunk_I, self._femur_I0, self._tibia_I0)
+        m, model = kane.MODEL, self._model
+        inertia = kane.inertias(self._angles, model[m["trunk_I"]].reshape(3, 3),
+                                model[m["femur_I0"]].reshape(3, 3),
+                                model[m["tibia_I0"]].reshape(3, 3))
         vb = np.einsum("bik,k->bi", J[:, 0:3, :], u)
         wb = np.einsum("bik,k->bi", J[:, 3:6, :], u)
         kinetic = 0.5 * float(self._mass @ np.einsum("bi,bi->b", vb, vb)
