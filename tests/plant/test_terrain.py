@@ -64,3 +64,42 @@ def test_bad_terrain_options_are_refused(kwargs, match):
 def test_bad_profile_is_refused():
     with pytest.raises(ConfigurationError, match="increase"):
         Terrain((0.0, 0.0), (0.0, 1.0), 1.0)
+
+
+def brute_distance(t: Terrain, p: np.ndarray) -> float:
+    """Distance from p to the profile polyline: every segment, clamped projection, m."""
+    best = math.inf
+    for i in range(len(t.x) - 1):
+        a = np.array([t.x[i], t.z[i]])
+        b = np.array([t.x[i + 1], t.z[i + 1]])
+        q = np.array([p[0], p[2]])
+        s = float(np.clip((q - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0))
+        best = min(best, float(np.linalg.norm(q - a - s * (b - a))))
+    return best
+
+
+@pytest.mark.parametrize("point", [(0.0, 0.0, 0.1), (0.59, 0.0, 0.01), (0.61, 0.0, 0.02),
+                                   (1.5, 0.0, 0.3), (3.598, 0.0, 0.55), (3.62, 0.0, 0.56),
+                                   (0.62, 0.0, -0.002), (-1.0, 0.0, -0.001)])
+def test_closest_is_the_distance_to_the_profile(point):
+    """Exact polyline distance: both faces at a ramp's foot, the crease at its top."""
+    t = ramps([10.0])
+    p = np.array(point)
+    d, nx, nz = t.closest(p)
+    assert abs(d) == pytest.approx(brute_distance(t, p), abs=1e-6)
+    assert math.copysign(1.0, d) == math.copysign(1.0, t.signed_distance(p))
+    assert nx * nx + nz * nz == pytest.approx(1.0)
+    if d > 0.0:   # the normal points from the closest ground point to p
+        foot = np.array([p[0] - d * nx, p[2] - d * nz])
+        assert brute_distance(t, np.array([foot[0], 0.0, foot[1]])) < 1e-6
+
+
+def test_closest_matches_the_jitted_version():
+    from plant.kane import terrain_closest
+
+    t = ramps([10.0, -15.0])
+    tx, tz = np.array(t.x), np.array(t.z)
+    rng = np.random.default_rng(0)
+    for x in rng.uniform(-2.0, 12.0, 200):
+        p = np.array([x, 0.0, t.height(x) + rng.uniform(-0.01, 0.05)])
+        assert terrain_closest(p[0], p[2], tx, tz) == pytest.approx(t.closest(p), abs=1e-12)
