@@ -121,12 +121,14 @@ def monolithic(options: dict, seconds: float) -> tuple[float, float, float, int,
 
 
 def compare_reduced(seconds: float, terrain: dict) -> None:
-    """How far the reduced plant departs from the full one on the same open-loop trot."""
+    """How far the reduced plants depart from the full one on the same open-loop trot."""
     import numpy as np
 
+    variants = {"full": (LaelapsPlant, {}), "reduced": (LaelapsPlant, {"reduced": True}),
+                "minimal": (MinimalPlant, {})}
     runs = {}
-    for reduced in (False, True):
-        plant = LaelapsPlant(**terrain, reduced=reduced)
+    for label, (kind, extra) in variants.items():
+        plant = kind(**terrain, **extra)
         comps = {"plant": plant, "controller": LaelapsController()}
         conns = (matching_connections(comps, "controller", "plant")
                  + matching_connections(comps, "plant", "controller"))
@@ -136,25 +138,32 @@ def compare_reduced(seconds: float, terrain: dict) -> None:
             master.set(f"controller.{leg}.toe.yc", CENTRES[1])
         rec = master.add_recorder(["plant.body.*", "plant.*.toe.contact_force"])
         master.initialize(0.0)
+        master.step()       # the first step compiles (or loads) the minimal plant's kernel
         began = time.perf_counter()
         master.run(seconds)
-        runs[reduced] = (rec.arrays(), (time.perf_counter() - began) / seconds)
-    (full, w_full), (red, w_red) = runs[False], runs[True]
-    print(f"{seconds:g} s open-loop trot, {terrain}: full {w_full:.2f} s/s, "
-          f"reduced {w_red:.2f} s/s")
-    print(f"{'signal':28s} {'full end':>10s} {'reduced end':>12s} {'max |diff|':>11s} "
-          f"{'rms diff':>9s}")
-    names = ["plant.body.x", "plant.body.y", "plant.body.z", "plant.body.roll",
-             "plant.body.pitch", "plant.body.yaw"]
-    for n in names:
-        d = red[n] - full[n]
-        print(f"{n:28s} {full[n][-1]:10.4f} {red[n][-1]:12.4f} {np.max(np.abs(d)):11.4f} "
-              f"{np.sqrt(np.mean(d * d)):9.4f}")
+        runs[label] = (rec.arrays(), (time.perf_counter() - began) / seconds)
+    print(f"{seconds:g} s open-loop trot, {terrain}: "
+          + ", ".join(f"{k} {w:.2f} s/s" for k, (_, w) in runs.items()))
+    full = runs["full"][0]
+    print(f"{'signal':16s} {'full end':>9s} " + " ".join(
+        f"{k + ' end':>12s} {'max|diff|':>9s} {'rms':>7s}" for k in runs if k != "full"))
+    for n in ("x", "y", "z", "roll", "pitch", "yaw"):
+        key = f"plant.body.{n}"
+        row = f"body.{n:11s} {full[key][-1]:9.4f} "
+        for k, (arr, _) in runs.items():
+            if k == "full":
+                continue
+            d = arr[key] - full[key]
+            row += f"{arr[key][-1]:12.4f} {np.max(np.abs(d)):9.4f} {np.sqrt(np.mean(d * d)):7.4f}"
+        print(row)
     for leg in LEGS:
-        n = f"plant.{leg}.toe.contact_force"
-        print(f"{n:28s} mean {full[n].mean():7.1f} / {red[n].mean():7.1f} N, "
-              f"peak {full[n].max():7.1f} / {red[n].max():7.1f} N, "
-              f"stance {np.mean(full[n] > 0):.2f} / {np.mean(red[n] > 0):.2f}")
+        key = f"plant.{leg}.toe.contact_force"
+        print(f"{leg} toe force: mean " + " / ".join(f"{a[key].mean():.1f}" for a, _ in
+                                                     runs.values())
+              + " N, peak " + " / ".join(f"{a[key].max():.0f}" for a, _ in runs.values())
+              + " N, stance " + " / ".join(f"{np.mean(a[key] > 0):.2f}" for a, _ in
+                                            runs.values())
+              + " (" + " / ".join(runs) + ")")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -162,7 +171,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seconds", type=float, default=2.0, help="simulated s per case")
     parser.add_argument("--only", default="", help="comma-separated case names")
     parser.add_argument("--compare", action="store_true",
-                        help="compare reduced and full plant on the same trot instead")
+                        help="compare the reduced plants with the full one instead")
     parser.add_argument("--option", action="append", default=[],
                         help="plant option NAME=VALUE for every case (Python literal)")
     args = parser.parse_args(argv)
