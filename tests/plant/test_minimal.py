@@ -265,3 +265,18 @@ def test_scenario_runs_the_minimal_plant_with_the_controller():
     master.run(2.0)
     assert 0.05 < master.get("plant.body.x") < 0.2
     assert abs(master.get("plant.body.roll")) < 0.3
+
+
+def test_the_jitted_motor_model_is_plant_actuator_applied_torque():
+    from plant.actuator import applied_torque
+    from plant.kane import MODEL, _motor
+
+    plant = MinimalPlant()
+    model = plant._model
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        command = rng.uniform(-80.0, 80.0, 8)
+        speed = rng.uniform(-10.0, 10.0, 8)
+        expected = applied_torque(command, speed, model[MODEL["torque_limit"]],
+                                  model[MODEL["speed_limit"]], float(model[MODEL["speed_band"]][0]))
+        assert _motor(command, speed, model) == pytest.approx(expected, abs=1e-12)
