@@ -40,6 +40,8 @@ CASES = {
     "reduced-ramp10": dict(terrain="ramp", ramp_angle_deg=10.0, start_x=0.3, reduced=True),
     "minimal-flat": dict(terrain="flat"),
     "minimal-ramp10": dict(terrain="ramp", ramp_angle_deg=10.0, start_x=0.3),
+    "minimal-full-flat": dict(terrain="flat", reduced=False),
+    "minimal-full-ramp10": dict(terrain="ramp", ramp_angle_deg=10.0, start_x=0.3, reduced=False),
     "monolithic-full-flat": dict(terrain="flat"),
     "monolithic-full-ramp10": dict(terrain="ramp", ramp_angle_deg=10.0, start_x=0.3),
 }
@@ -125,7 +127,8 @@ def compare_reduced(seconds: float, terrain: dict) -> None:
     import numpy as np
 
     variants = {"full": (LaelapsPlant, {}), "reduced": (LaelapsPlant, {"reduced": True}),
-                "minimal": (MinimalPlant, {})}
+                "minimal": (MinimalPlant, {}),
+                "minimal-full": (MinimalPlant, {"reduced": False})}
     runs = {}
     for label, (kind, extra) in variants.items():
         plant = kind(**terrain, **extra)
@@ -191,7 +194,6 @@ def main(argv: list[str] | None = None) -> None:
         if name.startswith("monolithic"):
             rate, cpu, x, its, jacs = monolithic(opts, args.seconds)
         else:
-            opts.pop("reduced", None) if name.startswith("minimal") else None
             kind = MinimalPlant if name.startswith("minimal") else LaelapsPlant
             rate, cpu, x, its, jacs = through_master(opts, args.seconds, kind)
         results[name] = (rate, cpu)

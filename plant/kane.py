@@ -1,23 +1,28 @@
-"""Equations of motion of the reduced robot in minimal coordinates (Kane's method), jitted.
+"""Equations of motion of the robot in minimal coordinates (Kane's method), jitted.
 
 The numeric core of :class:`plant.minimal.MinimalPlant`, written as plain loops that
-numba compiles to machine code (set ``NUMBA_DISABLE_JIT=1`` to run it as Python, for
+numba compiles to machine code (``NUMBA_DISABLE_JIT=1`` runs it as Python, for
 debugging). Nothing here knows about components; all arrays are SI.
 
-Bodies (9): the trunk, the four femurs, the four tibias (legs in ``plant.LEGS``
-order). Coordinates: trunk CoM ``p`` (world), rotation ``R`` (body to world), link
-angles ``ang`` (femur, tibia per leg, relative to the trunk, toe forward positive).
-Velocities ``u`` (14): CoM velocity (world), trunk angular velocity (body frame),
-link angle rates. A link turned by angle a maps its frame's (x, y, z) to the body
-frame's (c x - s y, -z, s x + c y): it rotates about the body's -y axis.
+Every leg is a planar mechanism in the trunk's sagittal plane, so every body's frame is
+the trunk frame turned about the body's -y axis by an angle that is a sum of the leg's
+coordinates plus a constant, and every body point is a base point on the trunk plus a
+sum of link vectors turned by such angles. A *chain table* (one row per body or point,
+``chain_row``) says which: the reduced leg (femur, tibia with the foot fused; 2
+coordinates) and the full leg (femur, transmission arm, rod, tibia, hinged foot; 3
+coordinates: femur, tibia, ankle) are two tables for the same code. A link turned by
+angle a maps its frame's (x, y, z) to the trunk frame's (c x - s y, -z, s x + c y).
 
-Each body's velocity Jacobian ``J[b]`` (6 x 14: linear velocity of its CoM and angular
-velocity, body-frame components) and velocity-product accelerations give the mass
-matrix ``M = sum J^T diag(m, I) J`` and the generalized forces of gravity, inertia and
-the motors; the toe Jacobians carry the contact forces. One linearly implicit Euler
-step then solves ``(M + h C + h^2 K) du = h Q - h^2 K u`` with C and K the contact's
-damping and stiffness matrices (friction included), so the stiff contact is stable at
-a 1 ms step.
+Coordinates: trunk CoM ``p`` (world), rotation ``R`` (body to world), the legs' angles
+``q`` (per leg: femur and tibia relative to the trunk, then the ankle rotation relative
+to the tibia for the full leg). Velocities ``u``: CoM velocity (world), trunk angular
+velocity (body frame), the angle rates. Each row's velocity Jacobian (CoM velocity,
+angular velocity; body-frame components) and velocity-product accelerations give the mass
+matrix ``M = sum J^T diag(m, I) J`` and Kane's generalized forces of gravity, inertia,
+the motors and the tendon; the toe rows carry the contact forces. One linearly implicit
+Euler step then solves ``(M + h C + h^2 K) du = h Q - h^2 K u``, with C and K the
+damping and stiffness of the contact (friction included) and of the tendon, so the stiff
+parts are stable at a 0.5-1 ms step.
 """
 
 from __future__ import annotations
@@ -27,9 +32,54 @@ import math
 import numpy as np
 from numba import njit
 
-NB = 9      # bodies
-ND = 14     # degrees of freedom
-NL = 4      # legs
+NL = 4
+"""Legs."""
+
+TERMS = 3
+"""At most this many turned link vectors per row."""
+
+ROW = 19 + 8 * TERMS
+"""Width of a chain-table row: mass, inertia at zero angle (3x3, trunk frame), base point
+(trunk frame, from the trunk CoM), angle offset, leg (-1: the trunk), number of terms,
+angle coefficients (3); then per term: link vector (3), angle offset, coefficients (3),
+unused."""
+
+
+def chain_row(mass: float, inertia: np.ndarray, base, angle: tuple, terms: list,
+              leg: int) -> np.ndarray:
+    """One chain-table row.
+
+    Parameters
+    ----------
+    mass : float
+        kg (0 for a point such as the toe).
+    inertia : ndarray
+        3x3 inertia about the CoM in the trunk frame at zero angle, kg.m^2.
+    base : array_like
+        Base point in the trunk frame, from the trunk CoM, m.
+    angle : (offset, coefficients)
+        The row's frame angle: offset (rad) plus coefficients times the leg's coordinates.
+    terms : list of (vector, offset, coefficients)
+        Link vectors (link frame, m) turned by offset + coefficients . coordinates.
+    leg : int
+        Leg index, -1 for the trunk.
+    """
+    row = np.zeros(ROW)
+    row[0] = mass
+    row[1:10] = np.asarray(inertia, dtype=float).ravel()
+    row[10:13] = base
+    row[13] = angle[0]
+    row[14] = leg
+    row[15] = len(terms)
+    row[16:16 + len(angle[1])] = angle[1]
+    if len(terms) > TERMS:
+        raise ValueError(f"at most {TERMS} link vectors per row")
+    for k, (vec, offset, coef) in enumerate(terms):
+        o = 19 + 8 * k
+        row[o:o + 3] = vec
+        row[o + 3] = offset
+        row[o + 4:o + 4 + len(coef)] = coef
+    return row
 
 
 @njit(cache=True)
@@ -101,109 +151,6 @@ def _mtv(A, x):
         if a != 0.0:
             for i in range(A.shape[1]):
                 out[i] += A[k, i] * a
-    return out
-
-
-@njit(cache=True)
-def kinematics(R, ang, u, hips, femur_com, tibia_com, toe2, l1):
-    """Body CoM points, Jacobians and velocity-product accelerations (body frame).
-
-    Returns
-    -------
-    S : (9, 3) CoM of each body relative to the trunk CoM, m.
-    J : (9, 6, 14) velocity Jacobians (CoM velocity, angular velocity).
-    a_bias : (9, 3) CoM accelerations at zero du/dt (trunk CoM acceleration excluded), m/s^2.
-    omega : (9, 3) angular velocities, rad/s.
-    alpha_bias : (9, 3) angular accelerations at zero du/dt, rad/s^2.
-    toe : (4, 3) toe centres relative to the trunk CoM, m.
-    toe_J : (4, 3, 14) toe velocity Jacobians.
-    knee : (4, 3) knee pivots relative to the trunk CoM, m.
-    """
-    S = np.zeros((NB, 3))
-    J = np.zeros((NB, 6, ND))
-    a_bias = np.zeros((NB, 3))
-    omega = np.zeros((NB, 3))
-    alpha_bias = np.zeros((NB, 3))
-    toe = np.zeros((NL, 3))
-    toe_J = np.zeros((NL, 3, ND))
-    knee = np.zeros((NL, 3))
-    w = u[3:6]
-    for b in range(NB):
-        for i in range(3):
-            for k in range(3):
-                J[b, i, k] = R[k, i]
-            J[b, 3 + i, 3 + i] = 1.0
-            omega[b, i] = w[i]
-    fa = np.zeros(3)
-    ka = np.zeros(3)
-    ta = np.zeros(3)
-    oa = np.zeros(3)
-    for leg in range(NL):
-        ah, at = ang[2 * leg], ang[2 * leg + 1]
-        rh, rt = u[6 + 2 * leg], u[7 + 2 * leg]
-        ch, sh, ct, st = math.cos(ah), math.sin(ah), math.cos(at), math.sin(at)
-        fa[0] = ch * femur_com[0] - sh * femur_com[1]
-        fa[1] = -femur_com[2]
-        fa[2] = sh * femur_com[0] + ch * femur_com[1]
-        ka[0] = l1 * sh
-        ka[1] = 0.0
-        ka[2] = -l1 * ch
-        ta[0] = ct * tibia_com[0] - st * tibia_com[1]
-        ta[1] = -tibia_com[2]
-        ta[2] = st * tibia_com[0] + ct * tibia_com[1]
-        oa[0] = ct * toe2[0] - st * toe2[1]
-        oa[1] = 0.0
-        oa[2] = st * toe2[0] + ct * toe2[1]
-        f, t = 1 + leg, 1 + NL + leg
-        ch_col, ck_col = 6 + 2 * leg, 7 + 2 * leg
-        for i in range(3):
-            knee[leg, i] = hips[leg, i] + ka[i]
-            S[f, i] = hips[leg, i] + fa[i]
-            S[t, i] = knee[leg, i] + ta[i]
-            toe[leg, i] = knee[leg, i] + oa[i]
-        _skew_into(J[f, 0:3, 3:6], S[f], -1.0)
-        _skew_into(J[t, 0:3, 3:6], S[t], -1.0)
-        # d/da of a turned vector v is (-v_z, 0, v_x); d2/da2 is -v
-        J[f, 0, ch_col], J[f, 2, ch_col] = -fa[2], fa[0]
-        J[t, 0, ch_col], J[t, 2, ch_col] = -ka[2], ka[0]
-        J[t, 0, ck_col], J[t, 2, ck_col] = -ta[2], ta[0]
-        J[f, 4, ch_col] = -1.0
-        J[t, 4, ck_col] = -1.0
-        sdot_f = np.array([-fa[2] * rh, 0.0, fa[0] * rh])
-        sdot_t = np.array([-ka[2] * rh - ta[2] * rt, 0.0, ka[0] * rh + ta[0] * rt])
-        for b, sdot, sb in ((f, sdot_f, -fa * rh * rh),
-                            (t, sdot_t, -ka * rh * rh - ta * rt * rt)):
-            wxs = _cross(w, S[b])
-            c1 = _cross(w, wxs)
-            c2 = _cross(w, sdot)
-            for i in range(3):
-                a_bias[b, i] = c1[i] + 2.0 * c2[i] + sb[i]
-        omega[f, 1] -= rh
-        omega[t, 1] -= rt
-        # -rate * (w x e_y), with w x e_y = (-w_z, 0, w_x)
-        alpha_bias[f, 0], alpha_bias[f, 2] = rh * w[2], -rh * w[0]
-        alpha_bias[t, 0], alpha_bias[t, 2] = rt * w[2], -rt * w[0]
-        for i in range(3):
-            for k in range(3):
-                toe_J[leg, i, k] = R[k, i]
-        _skew_into(toe_J[leg, :, 3:6], toe[leg], -1.0)
-        toe_J[leg, 0, ch_col], toe_J[leg, 2, ch_col] = -ka[2], ka[0]
-        toe_J[leg, 0, ck_col], toe_J[leg, 2, ck_col] = -oa[2], oa[0]
-    return S, J, a_bias, omega, alpha_bias, toe, toe_J, knee
-
-
-@njit(cache=True)
-def inertias(ang, trunk_I, femur_I0, tibia_I0):
-    """Inertia of each body about its CoM, body-frame components (9 x 3 x 3)."""
-    out = np.zeros((NB, 3, 3))
-    out[0] = trunk_I
-    Ry = np.zeros((3, 3))
-    for leg in range(NL):
-        for b, a, I0 in ((1 + leg, ang[2 * leg], femur_I0),
-                         (1 + NL + leg, ang[2 * leg + 1], tibia_I0)):
-            c, s = math.cos(a), math.sin(a)
-            Ry[0, 0], Ry[0, 2], Ry[1, 1], Ry[2, 0], Ry[2, 2] = c, -s, 1.0, s, c
-            out[b] = _mm(_mm(Ry, I0), Ry.T)
     return out
 
 
@@ -339,75 +286,264 @@ def rotation_step(w, h):
 
 
 @njit(cache=True)
-def advance(p, R, ang, u, torque, h, substeps, gravity, mass, trunk_I, femur_I0, tibia_I0,
-            hips, femur_com, tibia_com, toe2, l1, tx, tz, half_width, radius, k, c, mu, zone):
-    """Advance the state in place by ``substeps`` linearly implicit Euler steps of ``h``.
+def kinematics(R, q, u, chain, nc):
+    """Points, Jacobians and velocity-product accelerations of every chain row.
 
-    Returns False when the linear system stopped being positive definite or the state
+    Returns
+    -------
+    S : (rows, 3) CoM (or point) relative to the trunk CoM, trunk frame, m.
+    J : (rows, 6, nd) velocity Jacobians (point velocity, angular velocity).
+    a_bias : (rows, 3) point accelerations at zero du/dt, trunk CoM's excluded, m/s^2.
+    omega : (rows, 3) angular velocities, rad/s.
+    alpha_bias : (rows, 3) angular accelerations at zero du/dt, rad/s^2.
+    angle : (rows,) frame angles, rad.
+    """
+    rows = chain.shape[0]
+    nd = 6 + NL * nc
+    S = np.zeros((rows, 3))
+    J = np.zeros((rows, 6, nd))
+    a_bias = np.zeros((rows, 3))
+    omega = np.zeros((rows, 3))
+    alpha_bias = np.zeros((rows, 3))
+    angle = np.zeros(rows)
+    w = u[3:6]
+    sdot = np.zeros(3)
+    sb = np.zeros(3)
+    for r in range(rows):
+        row = chain[r]
+        for i in range(3):
+            for k in range(3):
+                J[r, i, k] = R[k, i]
+            J[r, 3 + i, 3 + i] = 1.0
+            S[r, i] = row[10 + i]
+            omega[r, i] = w[i]
+            sdot[i] = 0.0
+            sb[i] = 0.0
+        leg = int(row[14])
+        if leg >= 0:
+            o = 6 + nc * leg
+            for k in range(int(row[15])):
+                t = 19 + 8 * k
+                th = row[t + 3]
+                thd = 0.0
+                for j in range(nc):
+                    th += row[t + 4 + j] * q[nc * leg + j]
+                    thd += row[t + 4 + j] * u[o + j]
+                c, s = math.cos(th), math.sin(th)
+                X = c * row[t] - s * row[t + 1]
+                Z = s * row[t] + c * row[t + 1]
+                S[r, 0] += X
+                S[r, 1] -= row[t + 2]
+                S[r, 2] += Z
+                # d/d(angle) of the turned vector is (-Z, 0, X); d2/d(angle)2 is -(X, 0, Z)
+                for j in range(nc):
+                    cj = row[t + 4 + j]
+                    if cj != 0.0:
+                        J[r, 0, o + j] -= cj * Z
+                        J[r, 2, o + j] += cj * X
+                sdot[0] -= thd * Z
+                sdot[2] += thd * X
+                sb[0] -= thd * thd * X
+                sb[2] -= thd * thd * Z
+            th = row[13]
+            thd = 0.0
+            for j in range(nc):
+                cj = row[16 + j]
+                th += cj * q[nc * leg + j]
+                thd += cj * u[o + j]
+                J[r, 4, o + j] = -cj
+            angle[r] = th
+            omega[r, 1] -= thd
+            # -rate * (w x e_y), with w x e_y = (-w_z, 0, w_x)
+            alpha_bias[r, 0] = thd * w[2]
+            alpha_bias[r, 2] = -thd * w[0]
+        _skew_into(J[r, 0:3, 3:6], S[r], -1.0)
+        wxs = _cross(w, S[r])
+        c1 = _cross(w, wxs)
+        c2 = _cross(w, sdot)
+        for i in range(3):
+            a_bias[r, i] = c1[i] + 2.0 * c2[i] + sb[i]
+    return S, J, a_bias, omega, alpha_bias, angle
+
+
+@njit(cache=True)
+def inertias(chain, angle):
+    """Inertia of every row about its CoM, trunk-frame components (rows x 3 x 3)."""
+    rows = chain.shape[0]
+    out = np.zeros((rows, 3, 3))
+    Ry = np.zeros((3, 3))
+    for r in range(rows):
+        I0 = chain[r, 1:10].reshape((3, 3))
+        c, s = math.cos(angle[r]), math.sin(angle[r])
+        Ry[0, 0], Ry[0, 2], Ry[1, 1], Ry[2, 0], Ry[2, 2] = c, -s, 1.0, s, c
+        out[r] = _mm(_mm(Ry, I0), Ry.T)
+    return out
+
+
+@njit(cache=True)
+def tendon(a, rate, model):
+    """Tendon of one leg at ankle rotation ``a`` (rad) and rate (rad/s).
+
+    Returns the generalized torque on the ankle (N.m), its stiffness and damping (minus
+    its derivatives, N.m/rad and N.m.s/rad) and the extension (m). The law is
+    ``plant.leg.tendon_force``: preload + k e, a stop of stiffness k_stop below zero
+    extension and beyond the stroke, damping throughout.
+    """
+    F0, F1, D0, D1, p0, p1 = model[96], model[97], model[98], model[99], model[100], model[101]
+    phi = model[102] + a
+    c, s = math.cos(phi), math.sin(phi)
+    rx, ry = c * p0 - s * p1, s * p0 + c * p1          # foot point from D, tibia frame
+    vx, vy = D0 + rx - F0, D1 + ry - F1
+    length = math.sqrt(vx * vx + vy * vy)
+    dl = (vx * -ry + vy * rx) / length                   # d(length)/d(a), m/rad
+    e = length - model[103]
+    k, k_stop, stroke = model[104], model[105], model[106]
+    f = model[107] + k * e + model[108] * dl * rate
+    stiff = k
+    if e < 0.0:
+        f += (k_stop - k) * e
+        stiff = k_stop
+    elif e > stroke:
+        f += k_stop * (e - stroke)
+        stiff = k + k_stop
+    return -f * dl, stiff * dl * dl, model[108] * dl * dl, e
+
+
+# ---------------------------------------------------------------------- packed interface
+# Calls from Python cost about 2 us per array argument (numba unboxes each one), more
+# than the arithmetic of a step: the component passes a handful of arrays. The model's
+# scalar constants are packed into one float vector; these slices say where each one is.
+MODEL = {name: slice(a, b) for name, a, b in (
+    ("gravity", 0, 1), ("half_width", 1, 2), ("radius", 2, 3), ("k", 3, 4), ("c", 4, 5),
+    ("mu", 5, 6), ("zone", 6, 7), ("knee_offset", 7, 8), ("motor_limits", 8, 9),
+    ("speed_band", 9, 10), ("torque_limit", 10, 18), ("speed_limit", 18, 26),
+    ("trunk_com", 26, 29), ("coordinates_per_leg", 29, 30), ("hips", 36, 48),
+    ("tendon_tibia_point", 96, 98), ("ankle", 98, 100), ("tendon_foot_point", 100, 102),
+    ("foot_angle", 102, 103), ("tendon_free_length", 103, 104), ("tendon_k", 104, 105),
+    ("tendon_stop_k", 105, 106), ("tendon_stroke", 106, 107), ("tendon_preload", 107, 108),
+    ("tendon_damping", 108, 109))}
+MODEL_SIZE = 109
+OUT_PER_LEG = 9
+OUT_SIZE = OUT_PER_LEG * NL + 12 + 8 + NL + 1
+"""Outputs per leg (hip angle, hip rate, knee angle, knee rate, toe x, toe y, normal
+force, tendon extension, ankle rotation), body (x, y, z, roll, pitch, yaw, wx, wy, wz,
+vx, vy, vz), applied torques (8), toe gaps (m) and the height of the body's reference
+point above the ground (m)."""
+
+
+def state_size(nc: int) -> int:
+    """Length of the state vector (p, R, q, u) for ``nc`` coordinates per leg."""
+    return 3 + 9 + NL * nc + 6 + NL * nc
+
+
+@njit(cache=True)
+def _unpack(state, nc):
+    nq = NL * nc
+    return (state[0:3], state[3:12].reshape((3, 3)), state[12:12 + nq],
+            state[12 + nq:18 + 2 * nq])
+
+
+@njit(cache=True)
+def _motor(command, speed, model):
+    """Saturation and speed limit (plant.actuator.applied_torque, the same law)."""
+    out = np.empty(8)
+    band = model[9]
+    for i in range(8):
+        limit, vmax = model[10 + i], model[18 + i]
+        tau = min(max(command[i], -limit), limit)
+        if model[8] != 0.0 and tau * speed[i] > 0.0:
+            width = max(band * vmax, 1e-9)
+            avail = limit * min(max((vmax - abs(speed[i])) / width, 0.0), 1.0)
+            tau = min(max(tau, -avail), avail)
+        out[i] = tau
+    return out
+
+
+@njit(cache=True)
+def _toes(p, R, u, S, J, rows):
+    """World positions, velocities and world velocity Jacobians of the toe rows."""
+    nd = u.shape[0]
+    first = rows - NL
+    toe_world = np.zeros((NL, 3))
+    toe_vel = np.zeros((NL, 3))
+    G = np.zeros((NL, 3, nd))
+    for leg in range(NL):
+        G[leg] = _mm(R, J[first + leg, 0:3, :])
+        toe_world[leg] = p + _mv(R, S[first + leg])
+        toe_vel[leg] = _mv(G[leg], u)
+    return toe_world, toe_vel, G
+
+
+@njit(cache=True)
+def advance(state, torque, h, substeps, model, chain, terrain):
+    """Advance ``state`` in place by ``substeps`` linearly implicit Euler steps of ``h``.
+
+    Returns False when the step's matrix stopped being positive definite or the state
     left the reals (the caller raises StepFailed).
     """
-    g = np.array([0.0, 0.0, -gravity])
+    nc = int(model[29])
+    nd = 6 + NL * nc
+    p, R, q, u = _unpack(state, nc)
+    rows = chain.shape[0]
+    g = np.array([0.0, 0.0, -model[0]])
+    cols = np.zeros(6 + nc, dtype=np.int64)
+    Jc = np.zeros((6, 6 + nc))
+    MJ = np.zeros((6, 6 + nc))
+    fb = np.zeros(6)
     for _ in range(substeps):
-        S, J, a_bias, omega, alpha_bias, toe, toe_J, knee = kinematics(
-            R, ang, u, hips, femur_com, tibia_com, toe2, l1)
-        I = inertias(ang, trunk_I, femur_I0, tibia_I0)
+        S, J, a_bias, omega, alpha_bias, angle = kinematics(R, q, u, chain, nc)
+        inertia = inertias(chain, angle)
         g_body = _mtv(R, g)
-        M = np.zeros((ND, ND))
-        Q = np.zeros(ND)
-        cols = np.zeros(8, dtype=np.int64)
-        Jc = np.zeros((6, 8))
-        fb = np.zeros(6)
-        for b in range(NB):
-            # the body's nonzero Jacobian columns: trunk 0..5, then its leg's angles
-            nc = 6
+        M = np.zeros((nd, nd))
+        Q = np.zeros(nd)
+        for r in range(rows):
+            m = chain[r, 0]
+            if m == 0.0:
+                continue
+            # the row's nonzero Jacobian columns: the trunk's six, then its leg's angles
+            n = 6
             for j in range(6):
                 cols[j] = j
-            if b > 0:
-                leg = (b - 1) % NL
-                cols[6] = 6 + 2 * leg
-                nc = 7
-                if b > NL:
-                    cols[7] = 7 + 2 * leg
-                    nc = 8
-            for i in range(6):
+            leg = int(chain[r, 14])
+            if leg >= 0:
                 for j in range(nc):
-                    Jc[i, j] = J[b, i, cols[j]]
-            Ib = I[b]
-            Iw = _mv(Ib, omega[b])
-            Ia = _mv(Ib, alpha_bias[b])
-            gyro = Ia + _cross(omega[b], Iw)
+                    cols[6 + j] = 6 + nc * leg + j
+                n = 6 + nc
+            for i in range(6):
+                for j in range(n):
+                    Jc[i, j] = J[r, i, cols[j]]
+            Ib = inertia[r]
+            gyro = _mv(Ib, alpha_bias[r]) + _cross(omega[r], _mv(Ib, omega[r]))
             for i in range(3):
-                fb[i] = mass[b] * (g_body[i] - a_bias[b, i])
+                fb[i] = m * (g_body[i] - a_bias[r, i])
                 fb[3 + i] = -gyro[i]
-            # diag(m, I) @ Jc
-            MJ = np.zeros((6, nc))
-            for j in range(nc):
+            for j in range(n):
                 for i in range(3):
-                    MJ[i, j] = mass[b] * Jc[i, j]
-                    MJ[3 + i, j] = (Ib[i, 0] * Jc[3, j] + Ib[i, 1] * Jc[4, j]
-                                    + Ib[i, 2] * Jc[5, j])
-            for a in range(nc):
+                    MJ[i, j] = m * Jc[i, j]
+                    MJ[3 + i, j] = Ib[i, 0] * Jc[3, j] + Ib[i, 1] * Jc[4, j] + Ib[i, 2] * Jc[5, j]
+            for a in range(n):
                 qa = 0.0
                 for i in range(6):
                     qa += Jc[i, a] * fb[i]
                 Q[cols[a]] += qa
-                for c2 in range(nc):
+                for b in range(n):
                     s = 0.0
                     for i in range(6):
-                        s += Jc[i, a] * MJ[i, c2]
-                    M[cols[a], cols[c2]] += s
-        for i in range(ND - 6):
-            Q[6 + i] += torque[i]
-        toe_world = np.zeros((NL, 3))
-        G = np.zeros((NL, 3, ND))
-        toe_vel = np.zeros((NL, 3))
+                        s += Jc[i, a] * MJ[i, b]
+                    M[cols[a], cols[b]] += s
+        A = M
         for leg in range(NL):
-            G[leg] = _mm(R, toe_J[leg])
-            toe_world[leg] = p + _mv(R, toe[leg])
-            toe_vel[leg] = _mv(G[leg], u)
-        F, Fn, gaps, C, K = contact(toe_world, toe_vel, tx, tz, half_width, radius, k, c,
-                                    mu, zone)
-        A = M.copy()
+            o = 6 + nc * leg
+            Q[o] += torque[2 * leg]
+            Q[o + 1] += torque[2 * leg + 1]
+            if nc == 3:
+                tau, k_t, c_t, _ = tendon(q[nc * leg + 2], u[o + 2], model)
+                Q[o + 2] += tau
+                A[o + 2, o + 2] += h * c_t + h * h * k_t
+                Q[o + 2] -= h * k_t * u[o + 2]
+        toe_world, toe_vel, G = _toes(p, R, u, S, J, rows)
+        F, Fn, gaps, C, K = contact(toe_world, toe_vel, terrain[0], terrain[1], model[1],
+                                    model[2], model[3], model[4], model[5], model[6])
         rhs = h * Q
         for leg in range(NL):
             if Fn[leg] <= 0.0:
@@ -422,7 +558,7 @@ def advance(p, R, ang, u, torque, h, substeps, gravity, mass, trunk_I, femur_I0,
         u += du
         p += h * u[0:3]
         R[:, :] = _mm(R, rotation_step(u[3:6], h))
-        ang += h * u[6:]
+        q += h * u[6:]
     # keep R a rotation against round-off (Gram-Schmidt on its columns)
     c0 = R[:, 0] / math.sqrt(R[0, 0] ** 2 + R[1, 0] ** 2 + R[2, 0] ** 2)
     c1 = R[:, 1] - (c0[0] * R[0, 1] + c0[1] * R[1, 1] + c0[2] * R[2, 1]) * c0
@@ -433,70 +569,34 @@ def advance(p, R, ang, u, torque, h, substeps, gravity, mass, trunk_I, femur_I0,
     return np.all(np.isfinite(u)) and np.all(np.isfinite(p))
 
 
-# ---------------------------------------------------------------------- packed interface
-# Calls from Python cost about 2 us per array argument (numba unboxes each one), more
-# than the arithmetic of a step: the component passes three arrays. The model's
-# constants are packed into one float vector; these slices say where each one is.
-MODEL = {name: slice(a, b) for name, a, b in (
-    ("mass", 0, 9), ("trunk_I", 9, 18), ("femur_I0", 18, 27), ("tibia_I0", 27, 36),
-    ("hips", 36, 48), ("femur_com", 48, 51), ("tibia_com", 51, 54), ("toe2", 54, 56),
-    ("l1", 56, 57), ("gravity", 57, 58), ("half_width", 58, 59), ("radius", 59, 60),
-    ("k", 60, 61), ("c", 61, 62), ("mu", 62, 63), ("zone", 63, 64),
-    ("torque_limit", 64, 72), ("speed_limit", 72, 80), ("speed_band", 80, 81),
-    ("motor_limits", 81, 82), ("knee_offset", 82, 83), ("trunk_com", 83, 86))}
-MODEL_SIZE = 86
-STATE = {"p": slice(0, 3), "R": slice(3, 12), "ang": slice(12, 20), "u": slice(20, 34)}
-STATE_SIZE = 34
-OUT_SIZE = 7 * NL + 12 + 8 + NL + 1
-"""Outputs per leg (hip angle, hip rate, knee angle, knee rate, toe x, toe y, normal
-force), body (x, y, z, roll, pitch, yaw, wx, wy, wz, vx, vy, vz), applied torques (8),
-toe gaps (m) and the body reference point's height above the ground (m)."""
-
-
 @njit(cache=True)
-def _unpack_state(state):
-    return (state[0:3], state[3:12].reshape((3, 3)), state[12:20], state[20:34])
-
-
-@njit(cache=True)
-def _motor(command, speed, model):
-    """Saturation and speed limit (plant.actuator.applied_torque, the same law)."""
-    out = np.empty(8)
-    limit, vmax, band = model[64:72], model[72:80], model[80]
-    for i in range(8):
-        tau = min(max(command[i], -limit[i]), limit[i])
-        if model[81] != 0.0 and tau * speed[i] > 0.0:
-            width = max(band * vmax[i], 1e-9)
-            avail = limit[i] * min(max((vmax[i] - abs(speed[i])) / width, 0.0), 1.0)
-            tau = min(max(tau, -avail), avail)
-        out[i] = tau
-    return out
-
-
-@njit(cache=True)
-def outputs(state, model, terrain, torque, out):
+def outputs(state, model, chain, terrain, torque, out):
     """Write the outputs of ``state`` into ``out`` (layout: ``OUT_SIZE``)."""
-    p, R, ang, u = _unpack_state(state)
-    hips = model[36:48].reshape((NL, 3))
-    S, J, a_bias, omega, alpha_bias, toe, toe_J, knee = kinematics(
-        R, ang, u, hips, model[48:51], model[51:54], model[54:56], model[56])
-    toe_world = np.zeros((NL, 3))
-    toe_vel = np.zeros((NL, 3))
+    nc = int(model[29])
+    p, R, q, u = _unpack(state, nc)
+    S, J, a_bias, omega, alpha_bias, angle = kinematics(R, q, u, chain, nc)
+    rows = chain.shape[0]
+    toe_world, toe_vel, G = _toes(p, R, u, S, J, rows)
+    F, Fn, gaps, C, K = contact(toe_world, toe_vel, terrain[0], terrain[1], model[1],
+                                model[2], model[3], model[4], model[5], model[6])
     for leg in range(NL):
-        toe_world[leg] = p + _mv(R, toe[leg])
-        toe_vel[leg] = _mv(R, _mv(toe_J[leg], u))
-    F, Fn, gaps, C, K = contact(toe_world, toe_vel, terrain[0], terrain[1], model[58],
-                                model[59], model[60], model[61], model[62], model[63])
-    for leg in range(NL):
-        o = 7 * leg
-        out[o] = ang[2 * leg]
-        out[o + 1] = u[6 + 2 * leg]
-        out[o + 2] = ang[2 * leg + 1] + model[82]
-        out[o + 3] = u[7 + 2 * leg]
-        out[o + 4] = toe[leg, 0] - hips[leg, 0]
-        out[o + 5] = toe[leg, 2] - hips[leg, 2]
+        o = OUT_PER_LEG * leg
+        j = nc * leg
+        toe = S[rows - NL + leg]
+        out[o] = q[j]
+        out[o + 1] = u[6 + j]
+        out[o + 2] = q[j + 1] + model[7]
+        out[o + 3] = u[7 + j]
+        out[o + 4] = toe[0] - model[36 + 3 * leg]
+        out[o + 5] = toe[2] - model[38 + 3 * leg]
         out[o + 6] = Fn[leg]
-    b = 7 * NL
+        if nc == 3:
+            out[o + 7] = tendon(q[j + 2], u[8 + j], model)[3]
+            out[o + 8] = q[j + 2]
+        else:
+            out[o + 7] = 0.0
+            out[o + 8] = 0.0
+    b = OUT_PER_LEG * NL
     out[b:b + 3] = p
     out[b + 3] = math.atan2(R[2, 1], R[2, 2])
     out[b + 4] = math.asin(max(-1.0, min(1.0, -R[2, 0])))
@@ -505,26 +605,24 @@ def outputs(state, model, terrain, torque, out):
     out[b + 9:b + 12] = u[0:3]
     out[b + 12:b + 20] = torque
     out[b + 20:b + 24] = gaps
-    body = p - _mv(R, model[83:86])          # the body's reference point (world)
+    body = p - _mv(R, model[26:29])          # the body's reference point (world)
     out[b + 24] = terrain_closest(body[0], body[2], terrain[0], terrain[1])[0]
     return 0
 
 
 @njit(cache=True)
-def step(state, command, model, terrain, h, substeps, out):
+def step(state, command, model, chain, terrain, h, substeps, out):
     """Motor model, ``substeps`` integration steps of ``h`` s, then the outputs.
 
     Returns 0, or 1 when the state stopped being finite (or the step's matrix singular).
     """
-    p, R, ang, u = _unpack_state(state)
+    nc = int(model[29])
+    u = _unpack(state, nc)[3]
     speed = np.empty(8)
-    for i in range(8):
-        speed[i] = u[6 + i]
+    for leg in range(NL):
+        speed[2 * leg] = u[6 + nc * leg]
+        speed[2 * leg + 1] = u[7 + nc * leg]
     torque = _motor(command, speed, model)
-    ok = advance(p, R, ang, u, torque, h, substeps, model[57], model[0:9],
-                 model[9:18].reshape((3, 3)), model[18:27].reshape((3, 3)),
-                 model[27:36].reshape((3, 3)), model[36:48].reshape((NL, 3)), model[48:51],
-                 model[51:54], model[54:56], model[56], terrain[0], terrain[1], model[58],
-                 model[59], model[60], model[61], model[62], model[63])
-    outputs(state, model, terrain, torque, out)
+    ok = advance(state, torque, h, substeps, model, chain, terrain)
+    outputs(state, model, chain, terrain, torque, out)
     return 0 if ok else 1

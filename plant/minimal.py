@@ -1,28 +1,20 @@
-"""The reduced Laelaps II in minimal coordinates, written out by hand (numpy, no Exudyn).
+"""Laelaps II in minimal coordinates, its equations written out by hand (numba, no Exudyn).
 
-The same robot as ``LaelapsPlant(reduced=True)``: trunk (with the four transmission
-arms lumped into it), and per leg a femur (with the rod lumped into it) and a tibia
-(with the foot fused at its rest angle and the spring parts lumped into it); the
-parallelogram is massless, so the knee motor drives the tibia's angle relative to the
-trunk. The mass properties are the same numbers, combined the same way.
+Two mechanisms, the same bodies and masses as the Exudyn plant's:
 
-Coordinates (14): the trunk's centre of mass ``p`` (world, m) and rotation ``R``
-(body to world), and per leg (LF, RF, LH, RH) the femur's and the tibia's link angles
-relative to the trunk (rad, toe forward positive; the hip motor angle is the femur's,
-the knee motor angle the tibia's plus ``LegParameters.line_offset``). Velocities (14):
-the CoM velocity (world), the trunk's angular velocity (body frame) and the 8 angle
-rates. The equations of motion are Kane's, ``M(q) du/dt = Q(q, u)``, assembled from
-each body's velocity Jacobian (body-frame components). The joints are built into the
-coordinates, so there are no constraints to solve.
+- ``reduced=True`` (default), as ``LaelapsPlant(reduced=True)``: trunk (with the four
+  transmission arms lumped into it), and per leg a femur (with the rod lumped into it)
+  and a tibia (with the foot fused at its rest angle and the spring parts lumped into
+  it); the parallelogram is massless. 2 coordinates per leg, 14 in all.
+- ``reduced=False``, as ``LaelapsPlant()``: per leg femur, transmission arm, rod, tibia
+  and hinged foot with the tendon spring and its stops. The parallelogram needs no
+  constraint: the arm turns with the tibia and the rod with the femur (the loop is a
+  parallelogram), so the femur angle, the tibia angle and the ankle rotation are the
+  coordinates. 3 per leg, 18 in all.
 
-Contact: a sphere at each toe against the terrain profile (exact sphere-polyline
-distance), penalty stiffness and damping in the normal direction and regularised
-Coulomb friction (linear below the friction zone), the same laws as the Exudyn plants.
-
-Integration: linearly implicit Euler. The contact's stiffness, damping and friction
-(the stiff terms: the friction law in its linear zone is a damper of mu N / zone,
-about 3e4 N.s/m) are taken implicitly through their Jacobians; gravity, the motor
-torques and the gyroscopic terms explicitly. One linear solve of size 14 per step.
+In both, the knee motor drives the tibia's angle relative to the trunk (through the
+parallelogram), the hip motor the femur's. The equations, the contact and the integrator
+are in :mod:`plant.kane`.
 """
 
 from __future__ import annotations
@@ -37,6 +29,7 @@ from cosim.component import Component
 from cosim.errors import ConfigurationError, StepFailed
 
 from . import kane
+from .kane import chain_row
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, LinkParameters, leg_forward_kinematics
 from .leg import LINK_TO_BASE
 from .quadruped import body_variables, leg_variables, local_variables
@@ -112,12 +105,86 @@ def reduced_masses(params: LaelapsParameters, rotor_inertia: bool = False
     return trunk, femur, tibia
 
 
-class MinimalPlant(Component):
-    """Laelaps II, reduced (rigid legs, massless parallelogram), in minimal coordinates.
+def full_masses(params: LaelapsParameters, rotor_inertia: bool = False) -> dict[str, MassPart]:
+    """Trunk (body frame) and the five links of a full leg (link frames), as ``plant.leg``.
 
-    The same inputs and outputs as :class:`plant.LaelapsPlant` (names and units in
-    ``shared/DESIGN.md``), so that a scenario swaps one for the other by its ``type``.
-    ``<leg>.spring.extension`` and ``<leg>.ankle.angle`` stay 0: the foot is fused.
+    The spring parts go with the tibia (at the tendon's tibia point) and the foot (at its
+    foot point); the rotors, when on, with the femur (hip) and the arm (knee).
+    """
+    bp, lp, ap = params.body, params.leg, params.actuator
+    parts = {
+        "trunk": MassPart(bp.mass, (bp.com_x, 0.0, 0.0), np.diag(bp.inertia)),
+        "femur": MassPart.link(lp.femur),
+        "arm": MassPart.link(lp.arm),
+        "rod": MassPart.link(lp.rod),
+        "tibia": MassPart.link(lp.tibia) + MassPart(lp.spring_part_mass,
+                                                    (*lp.spring_tibia_point, 0.0)),
+        "foot": MassPart.link(lp.foot) + MassPart(lp.spring_part_mass,
+                                                  (*lp.spring_foot_point_in_foot(), 0.0)),
+    }
+    if rotor_inertia:
+        z = np.diag([0.0, 0.0, 1.0])
+        parts["femur"].inertia = (parts["femur"].inertia
+                                  + ap.hip_gear_ratio ** 2 * ap.hip_rotor_inertia * z)
+        parts["arm"].inertia = (parts["arm"].inertia
+                                + ap.knee_gear_ratio ** 2 * ap.knee_rotor_inertia * z)
+    return parts
+
+
+def _in_trunk(inertia: np.ndarray) -> np.ndarray:
+    """A link-frame inertia in the trunk frame at zero link angle (link z = trunk -y)."""
+    return LINK_TO_BASE @ inertia @ LINK_TO_BASE.T
+
+
+def leg_chain(params: LaelapsParameters, leg: int, name: str, trunk_com: np.ndarray,
+              parts: dict[str, MassPart], reduced: bool) -> tuple[list, list]:
+    """Chain-table rows (bodies, then the toe point) of one leg; see ``plant.kane``."""
+    bp, lp = params.body, params.leg
+    hip = bp.hip_position(name) - trunk_com
+    arm_base = bp.arm_position(name) - trunk_com
+    knee_vec = (0.0, -lp.femur_length, 0.0)
+    if reduced:
+        femur, tibia = parts["femur"], parts["tibia"]
+        bodies = [
+            chain_row(femur.mass, _in_trunk(femur.inertia), hip, (0.0, (1, 0)),
+                      [(femur.com, 0.0, (1, 0))], leg),
+            chain_row(tibia.mass, _in_trunk(tibia.inertia), hip, (0.0, (0, 1)),
+                      [(knee_vec, 0.0, (1, 0)), (tibia.com, 0.0, (0, 1))], leg),
+        ]
+        toe = chain_row(0.0, np.zeros((3, 3)), hip, (0.0, (0, 1)),
+                        [(knee_vec, 0.0, (1, 0)), ((*lp.toe_in_tibia(), 0.0), 0.0, (0, 1))],
+                        leg)
+        return bodies, [toe]
+    phi = lp.foot_angle
+    ankle = (*lp.ankle, 0.0)
+    crank = (*lp.crank, 0.0)
+    f, a, r, t, ft = (parts[k] for k in ("femur", "arm", "rod", "tibia", "foot"))
+    bodies = [
+        chain_row(f.mass, _in_trunk(f.inertia), hip, (0.0, (1, 0, 0)),
+                  [(f.com, 0.0, (1, 0, 0))], leg),
+        chain_row(a.mass, _in_trunk(a.inertia), arm_base, (0.0, (0, 1, 0)),
+                  [(a.com, 0.0, (0, 1, 0))], leg),
+        chain_row(r.mass, _in_trunk(r.inertia), arm_base, (0.0, (1, 0, 0)),
+                  [(crank, 0.0, (0, 1, 0)), (r.com, 0.0, (1, 0, 0))], leg),
+        chain_row(t.mass, _in_trunk(t.inertia), hip, (0.0, (0, 1, 0)),
+                  [(knee_vec, 0.0, (1, 0, 0)), (t.com, 0.0, (0, 1, 0))], leg),
+        chain_row(ft.mass, _in_trunk(ft.inertia), hip, (phi, (0, 1, 1)),
+                  [(knee_vec, 0.0, (1, 0, 0)), (ankle, 0.0, (0, 1, 0)),
+                   (ft.com, phi, (0, 1, 1))], leg),
+    ]
+    toe = chain_row(0.0, np.zeros((3, 3)), hip, (phi, (0, 1, 1)),
+                    [(knee_vec, 0.0, (1, 0, 0)), (ankle, 0.0, (0, 1, 0)),
+                     ((*lp.toe_in_foot(), 0.0), phi, (0, 1, 1))], leg)
+    return bodies, [toe]
+
+
+class MinimalPlant(Component):
+    """Laelaps II in minimal coordinates: the reduced or the full mechanism, no Exudyn.
+
+    The same inputs, outputs and options as :class:`plant.LaelapsPlant` (names and units
+    in ``shared/DESIGN.md``), so that a scenario swaps one for the other by its ``type``.
+    With ``reduced=True`` ``<leg>.spring.extension`` and ``<leg>.ankle.angle`` stay 0:
+    the foot is fused.
 
     Parameters
     ----------
@@ -126,8 +193,9 @@ class MinimalPlant(Component):
     ramp_angle_deg, ramp_angles_deg, ramp_start :
         As :class:`plant.LaelapsPlant`.
     reduced : bool
-        Must be True (accepted so that a scenario of the reduced Exudyn plant swaps in
-        by changing its type only).
+        True (default): femur and tibia per leg, the foot fused (9 bodies, 14
+        coordinates). False: the full mechanism, femur, arm, rod, tibia and hinged foot
+        with the tendon (21 bodies, 18 coordinates).
     friction : float
         Coulomb coefficient mu. Default 1.2.
     contact_stiffness : float
@@ -136,8 +204,12 @@ class MinimalPlant(Component):
         Normal damping, N.s/m. Default 100.
     friction_zone : float
         Slip speed up to which friction grows linearly, m/s. Default 1e-2.
+    spring_damping, spring_preload, stop_stiffness : float
+        The tendon (full mechanism): damping N.s/m (default 100), preload N (default 0),
+        stiffness of its stops N/m (default 2e5); as :class:`plant.LaelapsPlant`.
     rotor_inertia : bool
-        Add the reflected rotor inertia to the femur and the tibia. Default off.
+        Add the reflected rotor inertia (hip: femur; knee: tibia when reduced, arm when
+        full). Default off.
     motor_limits : bool
         Saturation and speed limits (Table I). Default on.
     internal_step : float
@@ -164,15 +236,14 @@ class MinimalPlant(Component):
                  ramp_angles_deg: Sequence[float] | None = None, ramp_start: float = 0.6,
                  reduced: bool = True, friction: float | None = None,
                  contact_stiffness: float | None = None, contact_damping: float | None = None,
-                 friction_zone: float | None = None, rotor_inertia: bool = False,
+                 friction_zone: float | None = None, spring_damping: float = 100.0,
+                 spring_preload: float = 0.0, stop_stiffness: float = 2.0e5,
+                 rotor_inertia: bool = False,
                  motor_limits: bool = True, internal_step: float = 5.0e-4,
                  gravity: float = GRAVITY, start_hip: float | None = None,
                  start_knee: float | None = None, start_height: float = 0.0,
                  start_x: float = 0.0, params: LaelapsParameters | None = None,
                  name: str | None = None) -> None:
-        if not reduced:
-            raise ConfigurationError("MinimalPlant is the reduced robot only: reduced must be "
-                                     "true (use plant:LaelapsPlant for the full mechanism)")
         self.params = params or LaelapsParameters()
         c = self.params.contact
         self.friction = c.friction if friction is None else float(friction)
@@ -182,15 +253,20 @@ class MinimalPlant(Component):
         self.friction_zone = c.friction_zone if friction_zone is None else float(friction_zone)
         for label, value in (("friction", self.friction), ("contact_damping",
                                                            self.contact_damping),
-                             ("start_height", start_height)):
+                             ("spring_damping", spring_damping),
+                             ("spring_preload", spring_preload), ("start_height", start_height)):
             if not (math.isfinite(value) and value >= 0.0):
                 raise ConfigurationError(f"{label} must be a finite number >= 0, got {value}")
         for label, value in (("contact_stiffness", self.contact_stiffness),
                              ("friction_zone", self.friction_zone), ("gravity", gravity),
-                             ("internal_step", internal_step)):
+                             ("internal_step", internal_step),
+                             ("stop_stiffness", stop_stiffness)):
             if not (math.isfinite(value) and value > 0.0):
                 raise ConfigurationError(f"{label} must be a finite number > 0, got {value}")
-        self.reduced = True
+        self.reduced = bool(reduced)
+        self.spring_damping = float(spring_damping)
+        self.spring_preload = float(spring_preload)
+        self.stop_stiffness = float(stop_stiffness)
         self.terrain_kind = terrain if isinstance(terrain, str) else "custom"
         self.terrain = terrain if isinstance(terrain, Terrain) else make_terrain(
             str(terrain), float(ramp_angle_deg), ramp_angles_deg, float(ramp_start))
@@ -214,27 +290,30 @@ class MinimalPlant(Component):
     # ------------------------------------------------------------------ model
     def _build(self) -> None:
         bp, lp, ap = self.params.body, self.params.leg, self.params.actuator
-        trunk, femur, tibia = reduced_masses(self.params, self.rotor_inertia)
-        self.masses = (trunk, femur, tibia)
+        n = len(self._legs)
+        if self.reduced:
+            trunk, femur, tibia = reduced_masses(self.params, self.rotor_inertia)
+            parts = {"trunk": trunk, "femur": femur, "tibia": tibia}
+        else:
+            parts = full_masses(self.params, self.rotor_inertia)
+            trunk = parts["trunk"]
+        self.masses = parts
         self._com_local = trunk.com.copy()            # trunk CoM in the body frame, m
         self._offset = lp.line_offset
         self._hips = np.array([bp.hip_position(leg) for leg in self._legs]) - trunk.com
-        n = len(self._legs)
-        self._mass = np.concatenate([[trunk.mass], np.full(n, femur.mass),
-                                     np.full(n, tibia.mass)])
+        nc = 2 if self.reduced else 3
+        self._nc = nc
+        bodies = [kane.chain_row(trunk.mass, trunk.inertia, np.zeros(3), (0.0, ()), [], -1)]
+        toes = []
+        for i, leg in enumerate(self._legs):
+            b, t = leg_chain(self.params, i, leg, trunk.com, parts, self.reduced)
+            bodies += b
+            toes += t
+        self._chain = np.array(bodies + toes)
+        self._mass = self._chain[:len(bodies), 0].copy()
         self._total_mass = float(self._mass.sum())
         model = np.zeros(kane.MODEL_SIZE)
         m = kane.MODEL
-        model[m["mass"]] = self._mass
-        model[m["trunk_I"]] = trunk.inertia.ravel()
-        # link inertias at zero angle, in the body frame (link z = body -y)
-        model[m["femur_I0"]] = (LINK_TO_BASE @ femur.inertia @ LINK_TO_BASE.T).ravel()
-        model[m["tibia_I0"]] = (LINK_TO_BASE @ tibia.inertia @ LINK_TO_BASE.T).ravel()
-        model[m["hips"]] = self._hips.ravel()
-        model[m["femur_com"]] = femur.com
-        model[m["tibia_com"]] = tibia.com
-        model[m["toe2"]] = lp.toe_in_tibia()
-        model[m["l1"]] = lp.femur_length
         model[m["gravity"]] = self.gravity
         model[m["half_width"]] = 0.5 * self.terrain.width
         model[m["radius"]] = lp.toe_radius
@@ -242,14 +321,26 @@ class MinimalPlant(Component):
         model[m["c"]] = self.contact_damping
         model[m["mu"]] = self.friction
         model[m["zone"]] = self.friction_zone
+        model[m["knee_offset"]] = self._offset
+        model[m["motor_limits"]] = 1.0 if self.motor_limits else 0.0
+        model[m["speed_band"]] = ap.speed_band
         big = 1e300     # no limits: saturation at a value no torque reaches
         model[m["torque_limit"]] = np.tile([ap.hip_torque_limit, ap.knee_torque_limit], n) \
             if self.motor_limits else big
         model[m["speed_limit"]] = np.tile([ap.hip_speed_limit, ap.knee_speed_limit], n)
-        model[m["speed_band"]] = ap.speed_band
-        model[m["motor_limits"]] = 1.0 if self.motor_limits else 0.0
-        model[m["knee_offset"]] = self._offset
         model[m["trunk_com"]] = trunk.com
+        model[m["coordinates_per_leg"]] = nc
+        model[m["hips"]] = self._hips.ravel()
+        model[m["tendon_tibia_point"]] = lp.spring_tibia_point
+        model[m["ankle"]] = lp.ankle
+        model[m["tendon_foot_point"]] = lp.spring_foot_point_in_foot()
+        model[m["foot_angle"]] = lp.foot_angle
+        model[m["tendon_free_length"]] = lp.spring_free_length
+        model[m["tendon_k"]] = lp.spring_stiffness
+        model[m["tendon_stop_k"]] = self.stop_stiffness
+        model[m["tendon_stroke"]] = lp.spring_stroke
+        model[m["tendon_preload"]] = self.spring_preload
+        model[m["tendon_damping"]] = self.spring_damping
         self._model = model
         self._terrain_xz = np.array([self.terrain.x, self.terrain.z], dtype=float)
         x0 = self.start_x
@@ -260,37 +351,34 @@ class MinimalPlant(Component):
                     + self.terrain.normal(x0) * height)
         R0 = np.array([[math.cos(slope), 0.0, -math.sin(slope)], [0.0, 1.0, 0.0],
                        [math.sin(slope), 0.0, math.cos(slope)]])
-        angles = np.tile([self.start_hip, self.start_knee - self._offset], n)
-        initial = np.zeros(kane.STATE_SIZE)
-        st = kane.STATE
-        initial[st["p"]] = base_pos + R0 @ trunk.com
-        initial[st["R"]] = R0.ravel()
-        initial[st["ang"]] = angles
+        angles = np.tile([self.start_hip, self.start_knee - self._offset, 0.0][:nc], n)
+        nq = n * nc
+        initial = np.zeros(kane.state_size(nc))
+        initial[0:3] = base_pos + R0 @ trunk.com
+        initial[3:12] = R0.ravel()
+        initial[12:12 + nq] = angles
         self._initial = initial
         self._state = initial.copy()
         # views into the state, for the Python-side helpers
-        self._p = self._state[st["p"]]
-        self._R = self._state[st["R"]].reshape(3, 3)
-        self._angles = self._state[st["ang"]]
-        self._u = self._state[st["u"]]
+        self._p = self._state[0:3]
+        self._R = self._state[3:12].reshape(3, 3)
+        self._angles = self._state[12:12 + nq]
+        self._u = self._state[12 + nq:]
         self._torque = np.zeros(2 * n)
         self._out = np.zeros(kane.OUT_SIZE)
         ref = self._ref
         self._out_refs = np.array(
             [ref[f"{leg}.{q}"] for leg in self._legs for q in (
                 "hip.angle", "hip.velocity", "knee.angle", "knee.velocity", "toe.x", "toe.y",
-                "toe.contact_force")]
+                "toe.contact_force", "spring.extension", "ankle.angle")]
             + [ref[f"body.{q}"] for q in ("x", "y", "z", "roll", "pitch", "yaw", "wx", "wy",
                                           "wz", "vx", "vy", "vz")]
             + [ref[f"{leg}.{j}.torque_applied"] for leg in self._legs for j in ("hip", "knee")])
         self._gap_slice = slice(len(self._out_refs), len(self._out_refs) + n)
 
     def _kinematics(self) -> tuple:
-        m = kane.MODEL
-        return kane.kinematics(self._R, self._angles, self._u,
-                               self._model[m["hips"]].reshape(-1, 3), self._model[m["femur_com"]],
-                               self._model[m["tibia_com"]], self._model[m["toe2"]],
-                               float(self._model[m["l1"]][0]))
+        """Chain-row points, Jacobians, ... and frame angles (``plant.kane.kinematics``)."""
+        return kane.kinematics(self._R, self._angles, self._u, self._chain, self._nc)
 
     # ------------------------------------------------------------------ outputs
     def _write_outputs(self) -> None:
@@ -299,7 +387,8 @@ class MinimalPlant(Component):
     # ------------------------------------------------------------------ stepping
     def _on_exit_initialization(self) -> None:
         self._torque = np.zeros(len(self._in_refs))
-        kane.outputs(self._state, self._model, self._terrain_xz, self._torque, self._out)
+        kane.outputs(self._state, self._model, self._chain, self._terrain_xz, self._torque,
+                     self._out)
         self._write_outputs()
 
     def _on_do_step(self, current_time: float, step_size: float) -> None:
@@ -313,7 +402,7 @@ class MinimalPlant(Component):
             raise StepFailed(self.instance_name, current_time,
                              f"step {step_size} s is not a whole multiple of the internal "
                              f"step {self.internal_step} s")
-        status = kane.step(self._state, command, self._model, self._terrain_xz,
+        status = kane.step(self._state, command, self._model, self._chain, self._terrain_xz,
                            step_size / substeps, substeps, self._out)
         if status != 0:
             raise StepFailed(self.instance_name, current_time,
@@ -356,30 +445,33 @@ class MinimalPlant(Component):
         """Body reference point (world, m) and rotation matrix (body to world)."""
         return self._p - self._R @ self._com_local, self._R.copy()
 
+    def _toe_points(self) -> np.ndarray:
+        """Toe centres relative to the trunk CoM, trunk frame (4 x 3), m."""
+        return self._kinematics()[0][-len(self._legs):]
+
     def toe_positions(self) -> dict[str, np.ndarray]:
         """Toe centres (world), m, by leg."""
-        toe = self._kinematics()[5]
+        toe = self._toe_points()
         return {leg: self._p + self._R @ toe[i] for i, leg in enumerate(self._legs)}
 
     def centre_of_mass(self) -> np.ndarray:
         """Centre of mass of the whole robot (world), m."""
-        S = self._kinematics()[0]
+        S = self._kinematics()[0][:len(self._mass)]
         return self._p + self._R @ (self._mass @ S) / self._total_mass
 
     def momentum(self) -> np.ndarray:
         """Linear momentum of the whole robot (world), kg.m/s."""
-        J = self._kinematics()[1]
+        J = self._kinematics()[1][:len(self._mass)]
         vb = np.einsum("bik,k->bi", J[:, 0:3, :], self._u)
         return self._R @ (self._mass @ vb)
 
     def energy(self) -> dict[str, float]:
-        """Mechanical energy, J: kinetic, gravity, contact penalty (no tendon here)."""
-        S, J, *_, toe, _, _ = self._kinematics()
+        """Mechanical energy, J: kinetic, gravity, contact penalty, tendon (and stops)."""
+        S, J, _, _, _, angle = self._kinematics()
+        nb = len(self._mass)
+        S, J = S[:nb], J[:nb]
         u = self._u
-        m, model = kane.MODEL, self._model
-        inertia = kane.inertias(self._angles, model[m["trunk_I"]].reshape(3, 3),
-                                model[m["femur_I0"]].reshape(3, 3),
-                                model[m["tibia_I0"]].reshape(3, 3))
+        inertia = kane.inertias(self._chain[:nb], angle[:nb])
         vb = np.einsum("bik,k->bi", J[:, 0:3, :], u)
         wb = np.einsum("bik,k->bi", J[:, 3:6, :], u)
         kinetic = 0.5 * float(self._mass @ np.einsum("bi,bi->b", vb, vb)
@@ -388,24 +480,37 @@ class MinimalPlant(Component):
         gravity = float(self.gravity * (self._mass @ z))
         r = self.params.leg.toe_radius
         contact = 0.0
-        for pw in self._p + toe @ self._R.T:
+        for pw in self.toe_positions().values():
             gap = self.terrain.closest(pw)[0] - r
             if gap < 0.0 and abs(pw[1]) <= 0.5 * self.terrain.width:
                 contact += 0.5 * self.contact_stiffness * gap * gap
-        total = kinetic + gravity + contact
-        return {"kinetic": kinetic, "gravity": gravity, "contact": contact, "tendon": 0.0,
+        tendon = 0.0
+        if not self.reduced:
+            lp = self.params.leg
+            for i in range(len(self._legs)):
+                e = kane.tendon(float(self._angles[3 * i + 2]), 0.0, self._model)[3]
+                if e < 0.0:
+                    tendon += self.spring_preload * e + 0.5 * self.stop_stiffness * e * e
+                else:
+                    tendon += self.spring_preload * e + 0.5 * lp.spring_stiffness * e * e
+                    if e > lp.spring_stroke:
+                        tendon += 0.5 * self.stop_stiffness * (e - lp.spring_stroke) ** 2
+        total = kinetic + gravity + contact + tendon
+        return {"kinetic": kinetic, "gravity": gravity, "contact": contact, "tendon": tendon,
                 "total": total}
 
     def skeleton(self) -> dict[str, np.ndarray]:
         """World points for drawing: per leg hip, knee, ankle, toe."""
-        *_, toe, _, knee = self._kinematics()
         lp = self.params.leg
+        toe = self._toe_points()
         out = {}
         for i, leg in enumerate(self._legs):
-            a = self._angles[2 * i + 1]
-            c, s = math.cos(a), math.sin(a)
-            ankle = knee[i] + np.array([c * lp.ankle[0] - s * lp.ankle[1], 0.0,
-                                        s * lp.ankle[0] + c * lp.ankle[1]])
-            pts = np.array([self._hips[i], knee[i], ankle, toe[i]])
+            ah, at = self._angles[self._nc * i], self._angles[self._nc * i + 1]
+            knee = self._hips[i] + lp.femur_length * np.array([math.sin(ah), 0.0,
+                                                               -math.cos(ah)])
+            c, s = math.cos(at), math.sin(at)
+            ankle = knee + np.array([c * lp.ankle[0] - s * lp.ankle[1], 0.0,
+                                     s * lp.ankle[0] + c * lp.ankle[1]])
+            pts = np.array([self._hips[i], knee, ankle, toe[i]])
             out[leg] = self._p + pts @ self._R.T
         return out

@@ -242,7 +242,7 @@ def test_nan_torque_and_collapse_raise_step_failed():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    ({"reduced": False}, "reduced must be true"),
+    ({"spring_damping": -1.0}, "spring_damping"),
     ({"friction": -1.0}, "friction"),
     ({"internal_step": 0.0}, "internal_step"),
 ])
