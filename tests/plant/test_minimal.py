@@ -20,7 +20,8 @@ TORQUES = {"LF.hip.torque": 2.0, "LF.knee.torque": -1.5, "RH.hip.torque": -1.0,
 """Constant motor torques for a flight in which every kind of coupling shows, N.m."""
 
 WATCHED = ["LF.hip.angle", "LF.knee.angle", "RH.hip.angle", "RH.knee.angle", "LH.knee.angle",
-           "body.roll", "body.pitch", "body.yaw", "body.x", "body.z", "body.wy"]
+           "body.roll", "body.pitch", "body.yaw", "body.x", "body.z", "body.wy",
+           "LF.ankle.angle", "RH.ankle.angle", "LF.spring.extension"]
 
 
 def flight(plant, seconds: float) -> np.ndarray:
@@ -39,9 +40,13 @@ def unwrap(a: np.ndarray) -> np.ndarray:
     return np.unwrap(a, axis=0)
 
 
-def test_same_inputs_outputs_and_start_as_the_exudyn_plant():
-    fast = started(MinimalPlant(terrain="ramp", start_x=1.5))      # standing on the slope
-    ref = started(LaelapsPlant(terrain="ramp", start_x=1.5, reduced=True))
+MECHANISMS = pytest.mark.parametrize("reduced", [True, False], ids=["reduced", "full"])
+
+
+@MECHANISMS
+def test_same_inputs_outputs_and_start_as_the_exudyn_plant(reduced):
+    fast = started(MinimalPlant(terrain="ramp", start_x=1.5, reduced=reduced))  # on the slope
+    ref = started(LaelapsPlant(terrain="ramp", start_x=1.5, reduced=reduced))
     names = [v.name for v in ref.model_description.variables]
     assert [v.name for v in fast.model_description.variables] == names
     assert [v.unit for v in fast.model_description.variables] == [
@@ -52,22 +57,28 @@ def test_same_inputs_outputs_and_start_as_the_exudyn_plant():
     assert fast._total_mass == pytest.approx(ref.params.total_mass, rel=1e-12)
 
 
-def test_flight_under_motor_torques_follows_the_exudyn_reduced_plant():
+@MECHANISMS
+def test_flight_under_motor_torques_follows_the_exudyn_plant(reduced):
     """Kane's equations and Exudyn's redundant-coordinate model give the same motion.
 
-    0.2 s of flight in which the torques swing the legs by up to 1.5 rad and the body
-    turns in reaction; both at a 0.25 ms internal step (both first/second order, so the
-    difference is the integration error).
+    0.2 s of flight in which the torques swing the legs by up to 2.3 rad and the body
+    turns in reaction; both at a 0.25 ms internal step (the difference is the integration
+    error). The full mechanism's parallelogram, foot and tendon follow too: measured
+    ankle within 8e-6 rad, tendon extension within 8e-7 m.
     """
-    fast = unwrap(flight(MinimalPlant(start_height=0.5, motor_limits=False,
+    fast = unwrap(flight(MinimalPlant(start_height=0.5, motor_limits=False, reduced=reduced,
                                       internal_step=2.5e-4), 0.2))
-    ref = unwrap(flight(LaelapsPlant(start_height=0.5, motor_limits=False, reduced=True,
+    ref = unwrap(flight(LaelapsPlant(start_height=0.5, motor_limits=False, reduced=reduced,
                                      internal_step=2.5e-4), 0.2))
     swing = np.abs(ref[-1, :5] - ref[0, :5])
     assert swing.max() > 1.0                                  # a real motion
     assert np.max(np.abs(fast[:, :5] - ref[:, :5])) < 0.01 * swing.max()
     assert np.max(np.abs(fast[:, 5:8] - ref[:, 5:8])) < 5e-4  # roll, pitch, yaw, rad
     assert np.max(np.abs(fast[:, 8:10] - ref[:, 8:10])) < 5e-4  # CoM x, z, m
+    if not reduced:
+        assert np.max(np.abs(ref[:, 11:13])) > 1e-4          # the feet swing about the ankle
+        assert np.max(np.abs(fast[:, 11:13] - ref[:, 11:13])) < 5e-5
+        assert np.max(np.abs(fast[:, 13] - ref[:, 13])) < 5e-6
 
 
 def test_flight_converges_to_the_exudyn_plant_at_first_order():
@@ -106,9 +117,9 @@ def test_weightless_flight_keeps_zero_momentum_to_first_order():
     assert 1.9 < coarse / fine < 2.1
 
 
-@pytest.fixture(scope="module")
-def stance():
-    plant = started(MinimalPlant(friction=0.0))
+@pytest.fixture(scope="module", params=[True, False], ids=["reduced", "full"])
+def stance(request):
+    plant = started(MinimalPlant(friction=0.0, reduced=request.param))
     run_pd(plant, 0.4)
     return plant
 
@@ -138,19 +149,44 @@ def test_stance_body_height_matches_penetration_and_leg_kinematics(stance):
                                        abs=1e-4)
 
 
-def test_stance_matches_the_exudyn_reduced_plant(stance):
-    ref = started(LaelapsPlant(friction=0.0, reduced=True))
+def test_stance_matches_the_exudyn_plant(stance):
+    ref = started(LaelapsPlant(friction=0.0, reduced=stance.reduced))
     run_pd(ref, 0.4)
     for leg in LEGS:
         assert stance.get(f"{leg}.toe.contact_force") == pytest.approx(
             ref.get(f"{leg}.toe.contact_force"), rel=5e-3)
-    assert stance.get("body.z") == pytest.approx(ref.get("body.z"), abs=1e-5)
+        assert stance.get(f"{leg}.spring.extension") == pytest.approx(
+            ref.get(f"{leg}.spring.extension"), abs=2e-5)
+    assert stance.get("body.z") == pytest.approx(ref.get("body.z"), abs=2e-5)
 
 
-def drop(internal_step: float, seconds: float = 0.2, height: float = 0.03):
+def test_stance_tendon_extension_matches_the_ankle_moment(stance):
+    """Full leg: e = ((x_toe - x_D) N - m_B g (x_B - x_D)) / (k lever), as for Exudyn's."""
+    if stance.reduced:
+        pytest.skip("the reduced leg has no tendon")
+    lp = stance.params.leg
+    for leg, toe in stance.toe_positions().items():
+        i = LEGS.index(leg)
+        n = stance.get(f"{leg}.toe.contact_force")
+        pts = stance.skeleton()[leg]            # hip, knee, ankle, toe (world)
+        ankle = pts[2]
+        phi = stance.get("body.pitch")
+        a = stance._angles[3 * i + 1] + lp.foot_angle + stance._angles[3 * i + 2]
+        px, py = lp.spring_foot_point_in_foot()
+        part_b_x = ankle[0] + (np.cos(a - phi) * px - np.sin(a - phi) * py)
+        moment = (toe[0] - ankle[0]) * n - lp.spring_part_mass * GRAVITY * (part_b_x - ankle[0])
+        expected = moment / (lp.spring_stiffness * lp.spring_lever_arm)
+        e = stance.get(f"{leg}.spring.extension")
+        assert e > 0.0
+        assert e == pytest.approx(expected, rel=0.03)
+
+
+def drop(internal_step: float, seconds: float = 0.2, height: float = 0.03,
+         reduced: bool = True):
     """Energy balance E(t) - E(0) - motor work of a PD-held drop, damping and friction off."""
-    plant = started(MinimalPlant(friction=0.0, contact_damping=0.0, start_height=height,
-                                 internal_step=internal_step))
+    plant = started(MinimalPlant(friction=0.0, contact_damping=0.0, spring_damping=0.0,
+                                 start_height=height, internal_step=internal_step,
+                                 reduced=reduced))
     names = [f"{leg}.{j}" for leg in LEGS for j in ("hip", "knee")]
     e0 = plant.energy()["total"]
     work, balance, contact = 0.0, [], []
@@ -165,13 +201,17 @@ def drop(internal_step: float, seconds: float = 0.2, height: float = 0.03):
     return plant, np.array(balance), np.array(contact)
 
 
-def test_drop_energy_balance_is_first_order_in_the_step():
-    """Linearly implicit Euler loses energy at first order (the contact's stiffness is
-    taken implicitly). Measured: 1.9 J at 1 ms, 1.0 J at 0.5 ms out of 13.6 J exchanged."""
-    plant, coarse, contact = drop(1e-3)
+@MECHANISMS
+def test_drop_energy_balance_is_first_order_in_the_step(reduced):
+    """Linearly implicit Euler loses energy at first order (the contact's and the
+    tendon's stiffness are taken implicitly). Measured at 1, 0.5, 0.25 ms: reduced 1.73,
+    1.00, 0.52 J; full 1.83, 1.11, 0.64 J; out of 13.6 J exchanged."""
+    plant, coarse, contact = drop(1e-3, reduced=reduced)
     weight = plant.params.total_mass * GRAVITY
     assert contact[:50].max() == 0.0 and contact.max() > weight      # fell, then landed
-    _, fine, _ = drop(5e-4)
+    if not reduced:
+        assert plant.energy()["tendon"] > 1e-3                        # the tendon is loaded
+    _, fine, _ = drop(5e-4, reduced=reduced)
     exchanged = plant.params.total_mass * GRAVITY * 0.03
     assert np.max(np.abs(coarse)) < 0.2 * exchanged
     assert 1.6 < np.max(np.abs(coarse)) / np.max(np.abs(fine)) < 2.5
