@@ -12,6 +12,9 @@ Usage::
     python -m benchmarks.bench_plant [--seconds 2.0] [--only full-flat,reduced-flat] \
         [--option internal_step=0.001 ...]
 
+The ``direct-minimal-*`` cases step the minimal full plant and the controller with a bare
+loop (no master): the master's own cost on top of the components.
+
 Targets (issue 4): full <= 1.0 s/s, reduced <= 0.2 s/s, master / monolithic <= 1.10.
 The CPU column (process time) is less disturbed by other work on a shared machine; use
 it to compare settings.
@@ -42,6 +45,9 @@ CASES = {
     "minimal-ramp10": dict(terrain="ramp", ramp_angle_deg=10.0, start_x=0.3),
     "minimal-full-flat": dict(terrain="flat", reduced=False),
     "minimal-full-ramp10": dict(terrain="ramp", ramp_angle_deg=10.0, start_x=0.3, reduced=False),
+    "direct-minimal-full-flat": dict(terrain="flat", reduced=False),
+    "direct-minimal-full-ramp10": dict(terrain="ramp", ramp_angle_deg=10.0, start_x=0.3,
+                                       reduced=False),
     "monolithic-full-flat": dict(terrain="flat"),
     "monolithic-full-ramp10": dict(terrain="ramp", ramp_angle_deg=10.0, start_x=0.3),
 }
@@ -122,6 +128,41 @@ def monolithic(options: dict, seconds: float) -> tuple[float, float, float, int,
             solver.it.newtonJacobiCount)
 
 
+def direct(options: dict, seconds: float) -> tuple[float, float, float, int, int]:
+    """The minimal plant and the controller stepped by a bare loop, without the master.
+
+    What the master costs on top of the two components: the loop copies the same values
+    the master's connections copy, with precomputed value references.
+    """
+    plant, ctrl = MinimalPlant(**options), LaelapsController()
+    for c in (plant, ctrl):
+        c.setup_experiment(0.0)
+        c.enter_initialization_mode()
+    for leg in LEGS:
+        ctrl.set(f"{leg}.toe.xc", CENTRES[0])
+        ctrl.set(f"{leg}.toe.yc", CENTRES[1])
+    plant.exit_initialization_mode()
+    ctrl.exit_initialization_mode()
+    measured = [f"{leg}.{j}.{q}" for leg in LEGS for j in ("hip", "knee")
+                for q in ("angle", "velocity")]
+    p_refs = [plant.value_reference(n) for n in measured]
+    c_refs = [ctrl.value_reference(n) for n in measured]
+    torques = [f"{leg}.{j}.torque" for leg in LEGS for j in ("hip", "knee")]
+    ct_refs = [ctrl.value_reference(n) for n in torques]
+    pt_refs = [plant.value_reference(n) for n in torques]
+    n = int(round(seconds / STEP))
+    for k in range(n + 1):
+        if k == 1:   # step 0 compiled (or loaded) the kernel: time the n steps after it
+            began, cpu = time.perf_counter(), time.process_time()
+        t = k * STEP
+        ctrl.set_real(c_refs, plant.get_real(p_refs))
+        ctrl.do_step(t, STEP)
+        plant.set_real(pt_refs, ctrl.get_real(ct_refs))
+        plant.do_step(t, STEP)
+    wall, cpu = time.perf_counter() - began, time.process_time() - cpu
+    return wall / seconds, cpu / seconds, plant.get("body.x"), 0, 0
+
+
 def compare_reduced(seconds: float, terrain: dict) -> None:
     """How far the reduced plants depart from the full one on the same open-loop trot."""
     import numpy as np
@@ -193,16 +234,20 @@ def main(argv: list[str] | None = None) -> None:
         opts = {**CASES[name], **extra}
         if name.startswith("monolithic"):
             rate, cpu, x, its, jacs = monolithic(opts, args.seconds)
+        elif name.startswith("direct"):
+            rate, cpu, x, its, jacs = direct(opts, args.seconds)
         else:
             kind = MinimalPlant if name.startswith("minimal") else LaelapsPlant
             rate, cpu, x, its, jacs = through_master(opts, args.seconds, kind)
         results[name] = (rate, cpu)
         print(f"{name:26s} {rate:14.3f} {cpu:13.3f} {x:11.3f} {its:11d} {jacs:10d}", flush=True)
     for terrain in ("flat", "ramp10"):
-        a, b = results.get(f"full-{terrain}"), results.get(f"monolithic-full-{terrain}")
-        if a and b:
-            print(f"master / monolithic ({terrain}): wall {a[0] / b[0]:.3f}, "
-                  f"CPU {a[1] / b[1]:.3f}")
+        for through, alone, label in (("full", "monolithic-full", "Exudyn full"),
+                                      ("minimal-full", "direct-minimal-full", "minimal full")):
+            a, b = results.get(f"{through}-{terrain}"), results.get(f"{alone}-{terrain}")
+            if a and b:
+                print(f"master / {'monolithic' if label == 'Exudyn full' else 'bare loop'} "
+                      f"({label}, {terrain}): wall {a[0] / b[0]:.3f}, CPU {a[1] / b[1]:.3f}")
 
 
 if __name__ == "__main__":
