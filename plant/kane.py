@@ -610,12 +610,24 @@ def outputs(state, model, chain, terrain, torque, out):
     return 0
 
 
+STATUS = ("ok", "the state became NaN or inf (or the step's matrix singular)",
+          "an input is not finite", "the body went below the ground",
+          "a toe sank more than half its radius into the ground")
+"""Meaning of the status codes :func:`step` returns."""
+
+
 @njit(cache=True)
 def step(state, command, model, chain, terrain, h, substeps, out):
     """Motor model, ``substeps`` integration steps of ``h`` s, then the outputs.
 
-    Returns 0, or 1 when the state stopped being finite (or the step's matrix singular).
+    Returns a status code (``STATUS``): 0, or 1 when the state stopped being finite (or
+    the step's matrix singular), 2 when a command is not finite (nothing is done), 3
+    when the body's reference point is below the ground, 4 when a toe sank more than
+    half its radius into it.
     """
+    for i in range(8):
+        if not math.isfinite(command[i]):
+            return 2
     nc = int(model[29])
     u = _unpack(state, nc)[3]
     speed = np.empty(8)
@@ -623,6 +635,13 @@ def step(state, command, model, chain, terrain, h, substeps, out):
         speed[2 * leg] = u[6 + nc * leg]
         speed[2 * leg + 1] = u[7 + nc * leg]
     torque = _motor(command, speed, model)
-    ok = advance(state, torque, h, substeps, model, chain, terrain)
+    if not advance(state, torque, h, substeps, model, chain, terrain):
+        return 1
     outputs(state, model, chain, terrain, torque, out)
-    return 0 if ok else 1
+    b = OUT_PER_LEG * NL
+    if out[b + 24] < 0.0:
+        return 3
+    for leg in range(NL):
+        if out[b + 20 + leg] < -0.5 * model[2]:
+            return 4
+    return 0

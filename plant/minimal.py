@@ -366,6 +366,7 @@ class MinimalPlant(Component):
         self._u = self._state[12 + nq:]
         self._torque = np.zeros(2 * n)
         self._out = np.zeros(kane.OUT_SIZE)
+        self._substeps: dict[float, int] = {}
         ref = self._ref
         self._out_refs = np.array(
             [ref[f"{leg}.{q}"] for leg in self._legs for q in (
@@ -392,26 +393,29 @@ class MinimalPlant(Component):
         self._write_outputs()
 
     def _on_do_step(self, current_time: float, step_size: float) -> None:
+        substeps = self._substeps.get(step_size)
+        if substeps is None:
+            substeps = max(1, round(step_size / self.internal_step))
+            if abs(substeps * self.internal_step - step_size) > 1e-9 * step_size:
+                raise StepFailed(self.instance_name, current_time,
+                                 f"step {step_size} s is not a whole multiple of the internal "
+                                 f"step {self.internal_step} s")
+            self._substeps[step_size] = substeps
         command = self._values[self._in_refs]
-        if not np.all(np.isfinite(command)):
+        status = kane.step(self._state, command, self._model, self._chain, self._terrain_xz,
+                           step_size / substeps, substeps, self._out)
+        if status == 2:
             bad = self.model_description.by_reference(
                 int(self._in_refs[~np.isfinite(command)][0])).name
             raise StepFailed(self.instance_name, current_time, f"input {bad} is not finite")
-        substeps = max(1, round(step_size / self.internal_step))
-        if abs(substeps * self.internal_step - step_size) > 1e-9 * step_size:
-            raise StepFailed(self.instance_name, current_time,
-                             f"step {step_size} s is not a whole multiple of the internal "
-                             f"step {self.internal_step} s")
-        status = kane.step(self._state, command, self._model, self._chain, self._terrain_xz,
-                           step_size / substeps, substeps, self._out)
-        if status != 0:
-            raise StepFailed(self.instance_name, current_time,
-                             "the state became NaN or inf (or the step's matrix singular)")
+        if status == 1:
+            raise StepFailed(self.instance_name, current_time, kane.STATUS[1])
         self._write_outputs()
-        self._torque = self._out[len(self._out_refs) - 8:len(self._out_refs)].copy()
-        self._check_ground(current_time)
+        if status:
+            self._ground_failure(current_time)
 
-    def _check_ground(self, t: float) -> None:
+    def _ground_failure(self, t: float) -> None:
+        """Raise StepFailed for a body below the ground or a toe sunk into it."""
         out = self._out
         if out[-1] < 0.0:
             body = self._p - self._R @ self._com_local
@@ -419,11 +423,9 @@ class MinimalPlant(Component):
                              f"the body went below the ground (z = {body[2]:.3f} m at x = "
                              f"{body[0]:.3f} m)")
         gaps = out[self._gap_slice]
-        r = self.params.leg.toe_radius
-        if gaps.min() < -0.5 * r:
-            i = int(np.argmin(gaps))
-            raise StepFailed(self.instance_name, t,
-                             f"{self._legs[i]} toe sank {-gaps[i] * 1000:.1f} mm into the ground")
+        i = int(np.argmin(gaps))
+        raise StepFailed(self.instance_name, t,
+                         f"{self._legs[i]} toe sank {-gaps[i] * 1000:.1f} mm into the ground")
 
     # ------------------------------------------------------------------ state
     def _get_internal_state(self) -> Any:
