@@ -231,7 +231,8 @@ def evaluate(env: Any, policy: Any, seeds: Any, folder: Path | None = None) -> d
         torques = [v for k, v in a.items() if k.endswith(".torque")]
         episodes.append({
             "seed": int(seed), "reward": total, "success": bool(info.get("success", False)),
-            "reason": info.get("reason"), "sim_time": info.get("time"),
+            "reason": info.get("reason"), "failure": info.get("failure"),
+            "sim_time": info.get("time"),
             "distance": info.get("distance"), "drift": info.get("drift"),
             "final_x": float(a[body[0]][-1]), "final_y": float(a[body[1]][-1]),
             "final_z": float(a[body[2]][-1]),

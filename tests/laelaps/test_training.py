@@ -25,6 +25,7 @@ def test_evaluate_baseline_writes_evaluation_json(tmp_path, capsys):
     assert report["episodes"] == 1 and 0.0 <= report["success_rate"] <= 1.0
     ep = report["episode"][0]
     assert ep["reason"] == "time limit" and ep["sim_time"] == pytest.approx(1.0)
+    assert ep["failure"] is None                    # the plant's message, when it failed
     assert 0.0 < ep["max_torque"] <= 50.0 + 1e-9  # the controller's torque limit
     assert ep["final_z"] > 0.3  # still standing after a second of trotting
 
