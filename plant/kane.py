@@ -368,15 +368,31 @@ def kinematics(R, q, u, chain, nc):
 
 @njit(cache=True)
 def inertias(chain, angle):
-    """Inertia of every row about its CoM, trunk-frame components (rows x 3 x 3)."""
+    """Inertia of every row about its CoM, trunk-frame components (rows x 3 x 3).
+
+    ``Ry I0 Ry^T`` with ``Ry`` the turn about the trunk's -y axis, written out (the
+    general small-matrix product cost more than everything else in the step).
+    """
     rows = chain.shape[0]
     out = np.zeros((rows, 3, 3))
-    Ry = np.zeros((3, 3))
     for r in range(rows):
-        I0 = chain[r, 1:10].reshape((3, 3))
+        if chain[r, 0] == 0.0:
+            continue
         c, s = math.cos(angle[r]), math.sin(angle[r])
-        Ry[0, 0], Ry[0, 2], Ry[1, 1], Ry[2, 0], Ry[2, 2] = c, -s, 1.0, s, c
-        out[r] = _mm(_mm(Ry, I0), Ry.T)
+        xx, xy, xz = chain[r, 1], chain[r, 2], chain[r, 3]
+        yy, yz, zz = chain[r, 5], chain[r, 6], chain[r, 9]
+        # rows of Ry I0: Ry = [[c, 0, -s], [0, 1, 0], [s, 0, c]]
+        a0, a1, a2 = c * xx - s * xz, c * xy - s * yz, c * xz - s * zz
+        b0, b2 = s * xx + c * xz, s * xz + c * zz
+        out[r, 0, 0] = a0 * c - a2 * s
+        out[r, 0, 1] = a1
+        out[r, 0, 2] = a0 * s + a2 * c
+        out[r, 1, 1] = yy
+        out[r, 1, 2] = xy * s + yz * c
+        out[r, 2, 2] = b0 * s + b2 * c
+        out[r, 1, 0] = out[r, 0, 1]
+        out[r, 2, 0] = out[r, 0, 2]
+        out[r, 2, 1] = out[r, 1, 2]
     return out
 
 
