@@ -10,7 +10,9 @@ import pytest
 from laelaps.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
-TASK = str(ROOT / "scenarios" / "ramp_up_10.toml")
+TASK = str(ROOT / "scenarios" / "ramp_up_10_minimal.toml")
+"""The up-ramp task on the fast minimal-coordinate plant (the Exudyn one is tested in
+tests/agent)."""
 
 
 def last_line(capsys) -> Path:
@@ -81,7 +83,7 @@ def test_demo_runs_the_shipped_policy_when_there_is_one(tmp_path, capsys, monkey
     root = tmp_path / "root"
     (root / "policies").mkdir(parents=True)
     (root / "scenarios").mkdir()
-    shutil.copy(TASK, root / "scenarios" / "ramp_up_10.toml")
+    shutil.copy(ROOT / cli.DEMO_TASK, root / cli.DEMO_TASK)
     torch.manual_seed(0)
     export_policy(Actor(6, 8, (16, 16)), root / "policies" / "ramp_up_10.pt")
     monkeypatch.setattr(cli, "ROOT", root)
