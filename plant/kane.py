@@ -287,21 +287,25 @@ def rotation_step(w, h):
 
 @njit(cache=True)
 def kinematics(R, q, u, chain, nc):
-    """Points, Jacobians and velocity-product accelerations of every chain row.
+    """Points, joint Jacobians and velocity-product accelerations of every chain row.
+
+    A row's velocity is ``v + R (w x S + Jq dq)`` (world) and its angular velocity
+    ``w - (wq . dq) e_y`` (trunk frame), with ``dq`` its leg's angle rates.
 
     Returns
     -------
     S : (rows, 3) CoM (or point) relative to the trunk CoM, trunk frame, m.
-    J : (rows, 6, nd) velocity Jacobians (point velocity, angular velocity).
+    Jq : (rows, 3, nc) d(S)/d(leg angles), trunk frame, m/rad.
+    wq : (rows, nc) the row's frame angle per leg angle (its angular velocity about -y).
     a_bias : (rows, 3) point accelerations at zero du/dt, trunk CoM's excluded, m/s^2.
     omega : (rows, 3) angular velocities, rad/s.
     alpha_bias : (rows, 3) angular accelerations at zero du/dt, rad/s^2.
     angle : (rows,) frame angles, rad.
     """
     rows = chain.shape[0]
-    nd = 6 + NL * nc
     S = np.zeros((rows, 3))
-    J = np.zeros((rows, 6, nd))
+    Jq = np.zeros((rows, 3, nc))
+    wq = np.zeros((rows, nc))
     a_bias = np.zeros((rows, 3))
     omega = np.zeros((rows, 3))
     alpha_bias = np.zeros((rows, 3))
@@ -312,9 +316,6 @@ def kinematics(R, q, u, chain, nc):
     for r in range(rows):
         row = chain[r]
         for i in range(3):
-            for k in range(3):
-                J[r, i, k] = R[k, i]
-            J[r, 3 + i, 3 + i] = 1.0
             S[r, i] = row[10 + i]
             omega[r, i] = w[i]
             sdot[i] = 0.0
@@ -339,8 +340,8 @@ def kinematics(R, q, u, chain, nc):
                 for j in range(nc):
                     cj = row[t + 4 + j]
                     if cj != 0.0:
-                        J[r, 0, o + j] -= cj * Z
-                        J[r, 2, o + j] += cj * X
+                        Jq[r, 0, j] -= cj * Z
+                        Jq[r, 2, j] += cj * X
                 sdot[0] -= thd * Z
                 sdot[2] += thd * X
                 sb[0] -= thd * thd * X
@@ -351,19 +352,40 @@ def kinematics(R, q, u, chain, nc):
                 cj = row[16 + j]
                 th += cj * q[nc * leg + j]
                 thd += cj * u[o + j]
-                J[r, 4, o + j] = -cj
+                wq[r, j] = cj
             angle[r] = th
             omega[r, 1] -= thd
             # -rate * (w x e_y), with w x e_y = (-w_z, 0, w_x)
             alpha_bias[r, 0] = thd * w[2]
             alpha_bias[r, 2] = -thd * w[0]
-        _skew_into(J[r, 0:3, 3:6], S[r], -1.0)
         wxs = _cross(w, S[r])
         c1 = _cross(w, wxs)
         c2 = _cross(w, sdot)
         for i in range(3):
             a_bias[r, i] = c1[i] + 2.0 * c2[i] + sb[i]
-    return S, J, a_bias, omega, alpha_bias, angle
+    return S, Jq, wq, a_bias, omega, alpha_bias, angle
+
+
+@njit(cache=True)
+def jacobians(R, S, Jq, wq, chain, nc):
+    """Full velocity Jacobians (rows x 6 x nd: point velocity, angular velocity; trunk
+    frame) from :func:`kinematics`' compact ones (for diagnostics, not the step)."""
+    rows = S.shape[0]
+    J = np.zeros((rows, 6, 6 + NL * nc))
+    for r in range(rows):
+        for i in range(3):
+            for k in range(3):
+                J[r, i, k] = R[k, i]
+            J[r, 3 + i, 3 + i] = 1.0
+        _skew_into(J[r, 0:3, 3:6], S[r], -1.0)
+        leg = int(chain[r, 14])
+        if leg >= 0:
+            o = 6 + nc * leg
+            for j in range(nc):
+                for i in range(3):
+                    J[r, i, o + j] = Jq[r, i, j]
+                J[r, 4, o + j] = -wq[r, j]
+    return J
 
 
 @njit(cache=True)
@@ -476,16 +498,28 @@ def _motor(command, speed, model):
 
 
 @njit(cache=True)
-def _toes(p, R, u, S, J, rows):
-    """World positions, velocities and world velocity Jacobians of the toe rows."""
+def _toes(p, R, u, S, Jq, nc):
+    """World positions, velocities and world velocity Jacobians of the toe rows (the
+    last NL rows, toe ``leg`` on leg ``leg``): ``G = [I, -R [S]x, R Jq]``."""
     nd = u.shape[0]
-    first = rows - NL
+    first = S.shape[0] - NL
     toe_world = np.zeros((NL, 3))
     toe_vel = np.zeros((NL, 3))
     G = np.zeros((NL, 3, nd))
+    sk = np.zeros((3, 3))
     for leg in range(NL):
-        G[leg] = _mm(R, J[first + leg, 0:3, :])
-        toe_world[leg] = p + _mv(R, S[first + leg])
+        r = first + leg
+        o = 6 + nc * leg
+        _skew_into(sk, S[r], -1.0)
+        Rs = _mm(R, sk)
+        RJ = _mm(R, Jq[r])
+        for i in range(3):
+            G[leg, i, i] = 1.0
+            for k in range(3):
+                G[leg, i, 3 + k] = Rs[i, k]
+            for j in range(nc):
+                G[leg, i, o + j] = RJ[i, j]
+        toe_world[leg] = p + _mv(R, S[r])
         toe_vel[leg] = _mv(G[leg], u)
     return toe_world, toe_vel, G
 
@@ -502,51 +536,70 @@ def advance(state, torque, h, substeps, model, chain, terrain):
     p, R, q, u = _unpack(state, nc)
     rows = chain.shape[0]
     g = np.array([0.0, 0.0, -model[0]])
-    cols = np.zeros(6 + nc, dtype=np.int64)
-    Jc = np.zeros((6, 6 + nc))
-    MJ = np.zeros((6, 6 + nc))
-    fb = np.zeros(6)
     for _ in range(substeps):
-        S, J, a_bias, omega, alpha_bias, angle = kinematics(R, q, u, chain, nc)
+        S, Jq, wq, a_bias, omega, alpha_bias, angle = kinematics(R, q, u, chain, nc)
         inertia = inertias(chain, angle)
         g_body = _mtv(R, g)
         M = np.zeros((nd, nd))
         Q = np.zeros(nd)
+        # Kane's sums by blocks (v: CoM velocity, w: trunk rate, L: a leg's angles), the
+        # v rows in the trunk frame until the end: J_b = [R^T, -[S]x, Jq; 0, I, -e_y wq]
+        m_sum = 0.0
+        mS = np.zeros(3)
+        f_sum = np.zeros(3)
+        vL = np.zeros((3, nd))
         for r in range(rows):
             m = chain[r, 0]
             if m == 0.0:
                 continue
-            # the row's nonzero Jacobian columns: the trunk's six, then its leg's angles
-            n = 6
-            for j in range(6):
-                cols[j] = j
-            leg = int(chain[r, 14])
-            if leg >= 0:
-                for j in range(nc):
-                    cols[6 + j] = 6 + nc * leg + j
-                n = 6 + nc
-            for i in range(6):
-                for j in range(n):
-                    Jc[i, j] = J[r, i, cols[j]]
+            Sr = S[r]
             Ib = inertia[r]
-            gyro = _mv(Ib, alpha_bias[r]) + _cross(omega[r], _mv(Ib, omega[r]))
+            tau = -(_mv(Ib, alpha_bias[r]) + _cross(omega[r], _mv(Ib, omega[r])))
+            f = np.empty(3)
             for i in range(3):
-                fb[i] = m * (g_body[i] - a_bias[r, i])
-                fb[3 + i] = -gyro[i]
-            for j in range(n):
+                f[i] = m * (g_body[i] - a_bias[r, i])
+                f_sum[i] += f[i]
+                mS[i] += m * Sr[i]
+            m_sum += m
+            ss = Sr[0] * Sr[0] + Sr[1] * Sr[1] + Sr[2] * Sr[2]
+            for i in range(3):        # w-w: m ([S]x^T [S]x) + I = m (S.S I - S S^T) + I
+                for k in range(3):
+                    M[3 + i, 3 + k] += m * ((ss if i == k else 0.0) - Sr[i] * Sr[k]) + Ib[i, k]
+            sxf = _cross(Sr, f)
+            for i in range(3):
+                Q[3 + i] += sxf[i] + tau[i]
+            leg = int(chain[r, 14])
+            if leg < 0:
+                continue
+            o = 6 + nc * leg
+            for j in range(nc):
+                jv = Jq[r, :, j]
+                cj = wq[r, j]
+                sxj = _cross(Sr, jv)
                 for i in range(3):
-                    MJ[i, j] = m * Jc[i, j]
-                    MJ[3 + i, j] = Ib[i, 0] * Jc[3, j] + Ib[i, 1] * Jc[4, j] + Ib[i, 2] * Jc[5, j]
-            for a in range(n):
-                qa = 0.0
-                for i in range(6):
-                    qa += Jc[i, a] * fb[i]
-                Q[cols[a]] += qa
-                for b in range(n):
-                    s = 0.0
-                    for i in range(6):
-                        s += Jc[i, a] * MJ[i, b]
-                    M[cols[a], cols[b]] += s
+                    vL[i, o + j] += m * jv[i]
+                    M[3 + i, o + j] += m * sxj[i] - cj * Ib[i, 1]
+                Q[o + j] += jv[0] * f[0] + jv[1] * f[1] + jv[2] * f[2] - cj * tau[1]
+                for k in range(j, nc):
+                    M[o + j, o + k] += (m * (jv[0] * Jq[r, 0, k] + jv[1] * Jq[r, 1, k]
+                                             + jv[2] * Jq[r, 2, k])
+                                        + cj * wq[r, k] * Ib[1, 1])
+        # the v rows, turned to the world: v-v m I, v-w -R [mS]x, v-L R (m Jq)
+        sk = np.zeros((3, 3))
+        _skew_into(sk, mS, -1.0)
+        Rsk = _mm(R, sk)
+        RvL = _mm(R, vL)
+        Rf = _mv(R, f_sum)
+        for i in range(3):
+            M[i, i] = m_sum
+            Q[i] = Rf[i]
+            for k in range(3):
+                M[i, 3 + k] = Rsk[i, k]
+            for j in range(6, nd):
+                M[i, j] = RvL[i, j]
+        for i in range(nd):           # symmetric: fill the lower triangle
+            for k in range(i + 1, nd):
+                M[k, i] = M[i, k]
         A = M
         for leg in range(NL):
             o = 6 + nc * leg
@@ -557,7 +610,7 @@ def advance(state, torque, h, substeps, model, chain, terrain):
                 Q[o + 2] += tau
                 A[o + 2, o + 2] += h * c_t + h * h * k_t
                 Q[o + 2] -= h * k_t * u[o + 2]
-        toe_world, toe_vel, G = _toes(p, R, u, S, J, rows)
+        toe_world, toe_vel, G = _toes(p, R, u, S, Jq, nc)
         F, Fn, gaps, C, K = contact(toe_world, toe_vel, terrain[0], terrain[1], model[1],
                                     model[2], model[3], model[4], model[5], model[6])
         rhs = h * Q
@@ -590,9 +643,9 @@ def outputs(state, model, chain, terrain, torque, out):
     """Write the outputs of ``state`` into ``out`` (layout: ``OUT_SIZE``)."""
     nc = int(model[29])
     p, R, q, u = _unpack(state, nc)
-    S, J, a_bias, omega, alpha_bias, angle = kinematics(R, q, u, chain, nc)
+    S, Jq, wq, a_bias, omega, alpha_bias, angle = kinematics(R, q, u, chain, nc)
     rows = chain.shape[0]
-    toe_world, toe_vel, G = _toes(p, R, u, S, J, rows)
+    toe_world, toe_vel, G = _toes(p, R, u, S, Jq, nc)
     F, Fn, gaps, C, K = contact(toe_world, toe_vel, terrain[0], terrain[1], model[1],
                                 model[2], model[3], model[4], model[5], model[6])
     for leg in range(NL):

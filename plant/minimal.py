@@ -378,8 +378,13 @@ class MinimalPlant(Component):
         self._gap_slice = slice(len(self._out_refs), len(self._out_refs) + n)
 
     def _kinematics(self) -> tuple:
-        """Chain-row points, Jacobians, ... and frame angles (``plant.kane.kinematics``)."""
+        """Chain-row points, joint Jacobians, ... and frame angles (``kane.kinematics``)."""
         return kane.kinematics(self._R, self._angles, self._u, self._chain, self._nc)
+
+    def _jacobians(self) -> np.ndarray:
+        """Full velocity Jacobians of every chain row (``kane.jacobians``)."""
+        S, Jq, wq, *_ = self._kinematics()
+        return kane.jacobians(self._R, S, Jq, wq, self._chain, self._nc)
 
     # ------------------------------------------------------------------ outputs
     def _write_outputs(self) -> None:
@@ -463,13 +468,14 @@ class MinimalPlant(Component):
 
     def momentum(self) -> np.ndarray:
         """Linear momentum of the whole robot (world), kg.m/s."""
-        J = self._kinematics()[1][:len(self._mass)]
+        J = self._jacobians()[:len(self._mass)]
         vb = np.einsum("bik,k->bi", J[:, 0:3, :], self._u)
         return self._R @ (self._mass @ vb)
 
     def energy(self) -> dict[str, float]:
         """Mechanical energy, J: kinetic, gravity, contact penalty, tendon (and stops)."""
-        S, J, _, _, _, angle = self._kinematics()
+        S, angle = self._kinematics()[0], self._kinematics()[-1]
+        J = self._jacobians()
         nb = len(self._mass)
         S, J = S[:nb], J[:nb]
         u = self._u
