@@ -92,7 +92,7 @@ def run_command(args: argparse.Namespace) -> int:
 
 
 DEMO_POLICY = "policies/ramp_up_10.pt"
-DEMO_TASK = "scenarios/ramp_up_10.toml"
+DEMO_TASK = "scenarios/ramp_up_10_minimal.toml"
 DEMO_TIME_LIMIT = 60.0  # s of simulated time for the demo episode
 
 
