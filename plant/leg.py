@@ -89,7 +89,8 @@ def _p3(v2: np.ndarray | tuple[float, float]) -> np.ndarray:
     return np.array([float(v2[0]), float(v2[1]), 0.0])
 
 
-def _rot_z(angle: float) -> np.ndarray:
+def rot_z(angle: float) -> np.ndarray:
+    """Rotation matrix about z by ``angle`` (rad)."""
     c, s = math.cos(angle), math.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
@@ -207,7 +208,7 @@ def build_leg(mbs: exu.MainSystem, name: str, base: int, base_position: np.ndarr
 
     if options.reduced:
         femur_in = femur_in + point_mass(params.rod.mass, np.array([0.0, -0.125, 0.0]))
-        fused = foot_in.Transformed(eu.HomogeneousTransformation(_rot_z(params.foot_angle),
+        fused = foot_in.Transformed(eu.HomogeneousTransformation(rot_z(params.foot_angle),
                                                                   _p3(ankle)))
         tibia_in = tibia_in + fused
         if options.rotor_inertia:

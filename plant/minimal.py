@@ -31,7 +31,7 @@ from cosim.errors import ConfigurationError, StepFailed
 from . import kane
 from .kane import chain_row
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, LinkParameters, leg_forward_kinematics
-from .leg import LINK_TO_BASE
+from .leg import LINK_TO_BASE, rot_z
 from .quadruped import body_variables, leg_variables, local_variables
 from .terrain import Terrain, make_terrain
 
@@ -75,11 +75,6 @@ class MassPart:
         return MassPart(m, c, inertia)
 
 
-def _rot_z(angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def reduced_masses(params: LaelapsParameters, rotor_inertia: bool = False
                    ) -> tuple[MassPart, MassPart, MassPart]:
     """Trunk (body frame), femur and tibia (link frames) of the reduced robot.
@@ -97,7 +92,7 @@ def reduced_masses(params: LaelapsParameters, rotor_inertia: bool = False
                                              (*lp.spring_foot_point_in_foot(), 0.0))
     tibia = (MassPart.link(lp.tibia)
              + MassPart(lp.spring_part_mass, (*lp.spring_tibia_point, 0.0))
-             + foot.moved(_rot_z(lp.foot_angle), (*lp.ankle, 0.0)))
+             + foot.moved(rot_z(lp.foot_angle), (*lp.ankle, 0.0)))
     if rotor_inertia:
         z = np.diag([0.0, 0.0, 1.0])
         femur.inertia = femur.inertia + ap.hip_gear_ratio ** 2 * ap.hip_rotor_inertia * z
@@ -364,7 +359,6 @@ class MinimalPlant(Component):
         self._R = self._state[3:12].reshape(3, 3)
         self._angles = self._state[12:12 + nq]
         self._u = self._state[12 + nq:]
-        self._torque = np.zeros(2 * n)
         self._out = np.zeros(kane.OUT_SIZE)
         self._substeps: dict[float, int] = {}
         ref = self._ref
@@ -392,9 +386,8 @@ class MinimalPlant(Component):
 
     # ------------------------------------------------------------------ stepping
     def _on_exit_initialization(self) -> None:
-        self._torque = np.zeros(len(self._in_refs))
-        kane.outputs(self._state, self._model, self._chain, self._terrain_xz, self._torque,
-                     self._out)
+        kane.outputs(self._state, self._model, self._chain, self._terrain_xz,
+                     np.zeros(len(self._in_refs)), self._out)     # no torque applied yet
         self._write_outputs()
 
     def _on_do_step(self, current_time: float, step_size: float) -> None:
@@ -434,18 +427,16 @@ class MinimalPlant(Component):
 
     # ------------------------------------------------------------------ state
     def _get_internal_state(self) -> Any:
-        return (self._state.copy(), self._torque.copy(), self._out.copy())
+        return (self._state.copy(), self._out.copy())
 
     def _set_internal_state(self, internal: Any) -> None:
         if internal is not None:
-            state, torque, out = internal
+            state, out = internal
             self._state[:] = state
-            self._torque = torque.copy()
             self._out[:] = out
 
     def _on_reset(self) -> None:
         self._state[:] = self._initial
-        self._torque = np.zeros(len(self._in_refs))
 
     # ------------------------------------------------------------------ physics
     def body_pose(self) -> tuple[np.ndarray, np.ndarray]:
@@ -474,8 +465,8 @@ class MinimalPlant(Component):
 
     def energy(self) -> dict[str, float]:
         """Mechanical energy, J: kinetic, gravity, contact penalty, tendon (and stops)."""
-        S, angle = self._kinematics()[0], self._kinematics()[-1]
-        J = self._jacobians()
+        S, Jq, wq, *_, angle = self._kinematics()
+        J = kane.jacobians(self._R, S, Jq, wq, self._chain, self._nc)
         nb = len(self._mass)
         S, J = S[:nb], J[:nb]
         u = self._u
