@@ -26,12 +26,13 @@ from typing import Any
 import numpy as np
 
 from cosim.component import Component
-from cosim.errors import ConfigurationError, StepFailed
+from cosim.errors import StepFailed
 
 from . import kane
 from .kane import chain_row
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, LinkParameters, leg_forward_kinematics
 from .leg import LINK_TO_BASE, rot_z
+from .options import check_options, contact_options
 from .quadruped import body_variables, leg_variables, local_variables
 from .terrain import Terrain, make_terrain
 
@@ -240,24 +241,16 @@ class MinimalPlant(Component):
                  start_x: float = 0.0, params: LaelapsParameters | None = None,
                  name: str | None = None) -> None:
         self.params = params or LaelapsParameters()
-        c = self.params.contact
-        self.friction = c.friction if friction is None else float(friction)
-        self.contact_stiffness = c.stiffness if contact_stiffness is None else float(
-            contact_stiffness)
-        self.contact_damping = c.damping if contact_damping is None else float(contact_damping)
-        self.friction_zone = c.friction_zone if friction_zone is None else float(friction_zone)
-        for label, value in (("friction", self.friction), ("contact_damping",
-                                                           self.contact_damping),
-                             ("spring_damping", spring_damping),
-                             ("spring_preload", spring_preload), ("start_height", start_height)):
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ConfigurationError(f"{label} must be a finite number >= 0, got {value}")
-        for label, value in (("contact_stiffness", self.contact_stiffness),
-                             ("friction_zone", self.friction_zone), ("gravity", gravity),
-                             ("internal_step", internal_step),
-                             ("stop_stiffness", stop_stiffness)):
-            if not (math.isfinite(value) and value > 0.0):
-                raise ConfigurationError(f"{label} must be a finite number > 0, got {value}")
+        (self.friction, self.contact_stiffness, self.contact_damping,
+         self.friction_zone) = contact_options(self.params.contact, friction,
+                                               contact_stiffness, contact_damping,
+                                               friction_zone)
+        check_options({"friction": self.friction, "contact_damping": self.contact_damping,
+                       "spring_damping": spring_damping, "spring_preload": spring_preload,
+                       "start_height": start_height},
+                      {"contact_stiffness": self.contact_stiffness,
+                       "friction_zone": self.friction_zone, "internal_step": internal_step,
+                       "stop_stiffness": stop_stiffness, "gravity": gravity})
         self.reduced = bool(reduced)
         self.spring_damping = float(spring_damping)
         self.spring_preload = float(spring_preload)

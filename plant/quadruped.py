@@ -17,6 +17,7 @@ from .actuator import applied_torque
 from .engine import IncrementalSolver, SolverOptions, StepError
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, leg_forward_kinematics
 from .leg import LegHandles, LegOptions, build_leg, rot_link
+from .options import check_options, contact_options
 from .readout import BodyFrames
 from .terrain import Terrain, make_terrain
 
@@ -120,23 +121,16 @@ class ExudynLegged(Component):
             raise ConfigurationError(
                 f"contact_model must be 'pairs' or 'general', got {contact_model!r}")
         self.contact_model = contact_model
-        c = self.params.contact
-        self.friction = c.friction if friction is None else float(friction)
-        self.contact_stiffness = c.stiffness if contact_stiffness is None else float(
-            contact_stiffness)
-        self.contact_damping = c.damping if contact_damping is None else float(contact_damping)
-        self.friction_zone = c.friction_zone if friction_zone is None else float(friction_zone)
-        for label, value in (("friction", self.friction), ("contact_damping",
-                                                           self.contact_damping),
-                             ("spring_damping", spring_damping),
-                             ("spring_preload", spring_preload), ("start_height", start_height)):
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ConfigurationError(f"{label} must be a finite number >= 0, got {value}")
-        for label, value in (("contact_stiffness", self.contact_stiffness),
-                             ("friction_zone", self.friction_zone),
-                             ("stop_stiffness", stop_stiffness), ("gravity", gravity)):
-            if not (math.isfinite(value) and value > 0.0):
-                raise ConfigurationError(f"{label} must be a finite number > 0, got {value}")
+        (self.friction, self.contact_stiffness, self.contact_damping,
+         self.friction_zone) = contact_options(self.params.contact, friction,
+                                               contact_stiffness, contact_damping,
+                                               friction_zone)
+        check_options({"friction": self.friction, "contact_damping": self.contact_damping,
+                       "spring_damping": spring_damping, "spring_preload": spring_preload,
+                       "start_height": start_height},
+                      {"contact_stiffness": self.contact_stiffness,
+                       "friction_zone": self.friction_zone, "stop_stiffness": stop_stiffness,
+                       "gravity": gravity})
         self.terrain = terrain if isinstance(terrain, Terrain) else make_terrain(
             str(terrain), float(ramp_angle_deg), ramp_angles_deg, float(ramp_start))
         self.leg_options = LegOptions(reduced=bool(reduced), spring_damping=float(spring_damping),
