@@ -81,10 +81,12 @@ def through_master(options: dict, seconds: float, kind: type = LaelapsPlant
             it.newtonJacobiCount)
 
 
-def monolithic(options: dict, seconds: float) -> tuple[float, float, float, int, int]:
-    """The same model in one SolveDynamic, the controller in the pre-step function."""
-    plant = LaelapsPlant(**options)
-    ctrl = LaelapsController()
+def started_pair(plant, ctrl) -> tuple[list[int], list[int], list[int], list[int]]:
+    """Start plant and controller (open-loop centres) outside a master.
+
+    Returns the value references of the measured angles and speeds (plant, controller) and
+    of the torques (controller, plant), in the same order.
+    """
     for c in (plant, ctrl):
         c.setup_experiment(0.0)
         c.enter_initialization_mode()
@@ -95,10 +97,18 @@ def monolithic(options: dict, seconds: float) -> tuple[float, float, float, int,
     ctrl.exit_initialization_mode()
     measured = [f"{leg}.{j}.{q}" for leg in LEGS for j in ("hip", "knee")
                 for q in ("angle", "velocity")]
-    p_refs = [plant.value_reference(n) for n in measured]
-    c_refs = [ctrl.value_reference(n) for n in measured]
     torques = [f"{leg}.{j}.torque" for leg in LEGS for j in ("hip", "knee")]
-    ct_refs = [ctrl.value_reference(n) for n in torques]
+    return ([plant.value_reference(n) for n in measured],
+            [ctrl.value_reference(n) for n in measured],
+            [ctrl.value_reference(n) for n in torques],
+            [plant.value_reference(n) for n in torques])
+
+
+def monolithic(options: dict, seconds: float) -> tuple[float, float, float, int, int]:
+    """The same model in one SolveDynamic, the controller in the pre-step function."""
+    plant = LaelapsPlant(**options)
+    ctrl = LaelapsController()
+    p_refs, c_refs, ct_refs, pt_refs = started_pair(plant, ctrl)
     state = {"k": 0}
 
     def pre_step(mbs, t):
@@ -135,21 +145,7 @@ def direct(options: dict, seconds: float) -> tuple[float, float, float, int, int
     the master's connections copy, with precomputed value references.
     """
     plant, ctrl = MinimalPlant(**options), LaelapsController()
-    for c in (plant, ctrl):
-        c.setup_experiment(0.0)
-        c.enter_initialization_mode()
-    for leg in LEGS:
-        ctrl.set(f"{leg}.toe.xc", CENTRES[0])
-        ctrl.set(f"{leg}.toe.yc", CENTRES[1])
-    plant.exit_initialization_mode()
-    ctrl.exit_initialization_mode()
-    measured = [f"{leg}.{j}.{q}" for leg in LEGS for j in ("hip", "knee")
-                for q in ("angle", "velocity")]
-    p_refs = [plant.value_reference(n) for n in measured]
-    c_refs = [ctrl.value_reference(n) for n in measured]
-    torques = [f"{leg}.{j}.torque" for leg in LEGS for j in ("hip", "knee")]
-    ct_refs = [ctrl.value_reference(n) for n in torques]
-    pt_refs = [plant.value_reference(n) for n in torques]
+    p_refs, c_refs, ct_refs, pt_refs = started_pair(plant, ctrl)
     n = int(round(seconds / STEP))
     for k in range(n + 1):
         if k == 1:   # step 0 compiled (or loaded) the kernel: time the n steps after it
