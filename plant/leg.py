@@ -125,6 +125,19 @@ def tendon_force(params: LegParameters, options: LegOptions, symbolic: bool = Fa
     return force
 
 
+def tendon_energy(extension: float, params: LegParameters, preload: float,
+                  stop_stiffness: float) -> float:
+    """Potential energy (J) of the tendon law of :func:`tendon_force` at ``extension`` (m),
+    preload and stops included (zero at zero extension)."""
+    e = extension
+    if e < 0.0:
+        return preload * e + 0.5 * stop_stiffness * e * e
+    energy = preload * e + 0.5 * params.spring_stiffness * e * e
+    if e > params.spring_stroke:
+        energy += 0.5 * stop_stiffness * (e - params.spring_stroke) ** 2
+    return energy
+
+
 def symbolic_law(mbs: exu.MainSystem, law) -> object:
     """The tendon law as an Exudyn symbolic user function (recorded once, evaluated in C++).
 

@@ -31,7 +31,7 @@ from cosim.errors import StepFailed
 from . import kane
 from .kane import chain_row
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, LinkParameters, leg_forward_kinematics
-from .leg import LINK_TO_BASE, rot_z
+from .leg import LINK_TO_BASE, rot_z, tendon_energy
 from .options import check_options, contact_options
 from .quadruped import body_variables, leg_variables, local_variables
 from .terrain import Terrain, make_terrain
@@ -478,15 +478,10 @@ class MinimalPlant(Component):
                 contact += 0.5 * self.contact_stiffness * gap * gap
         tendon = 0.0
         if not self.reduced:
-            lp = self.params.leg
             for i in range(len(self._legs)):
                 e = kane.tendon(float(self._angles[3 * i + 2]), 0.0, self._model)[3]
-                if e < 0.0:
-                    tendon += self.spring_preload * e + 0.5 * self.stop_stiffness * e * e
-                else:
-                    tendon += self.spring_preload * e + 0.5 * lp.spring_stiffness * e * e
-                    if e > lp.spring_stroke:
-                        tendon += 0.5 * self.stop_stiffness * (e - lp.spring_stroke) ** 2
+                tendon += tendon_energy(e, self.params.leg, self.spring_preload,
+                                        self.stop_stiffness)
         total = kinetic + gravity + contact + tendon
         return {"kinetic": kinetic, "gravity": gravity, "contact": contact, "tendon": tendon,
                 "total": total}

@@ -16,7 +16,7 @@ from cosim.errors import ConfigurationError, StepFailed
 from .actuator import applied_torque
 from .engine import IncrementalSolver, SolverOptions, StepError
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, leg_forward_kinematics
-from .leg import LegHandles, LegOptions, build_leg, rot_link
+from .leg import LegHandles, LegOptions, build_leg, rot_link, tendon_energy
 from .options import check_options, contact_options
 from .readout import BodyFrames
 from .terrain import Terrain, make_terrain
@@ -531,12 +531,7 @@ class ExudynLegged(Component):
             if h.spring is None:
                 continue
             e = float(mbs.GetObjectOutput(h.spring, OVT.Distance)) - lp.spring_free_length
-            if e < 0.0:
-                tendon += lo.spring_preload * e + 0.5 * lo.stop_stiffness * e * e
-            else:
-                tendon += lo.spring_preload * e + 0.5 * lp.spring_stiffness * e * e
-                if e > lp.spring_stroke:
-                    tendon += 0.5 * lo.stop_stiffness * (e - lp.spring_stroke) ** 2
+            tendon += tendon_energy(e, lp, lo.spring_preload, lo.stop_stiffness)
         total = kinetic + gravity + contact + tendon
         return {"kinetic": kinetic, "gravity": gravity, "contact": contact, "tendon": tendon,
                 "total": total}
