@@ -58,3 +58,24 @@ def swing(amplitude: float = 0.15, omega: float = 20.0):
                 start.knee + amplitude * np.cos(omega * t + phase) - amplitude)
 
     return targets
+
+
+def energy_balance(plant, seconds: float) -> tuple[np.ndarray, np.ndarray]:
+    """Hold the start pose with the PD for ``seconds`` on a started ``plant``.
+
+    Returns, per step, E(t) - E(0) - (work of the motors) in J, and the sum of the toe
+    contact forces in N. The torque is held over each step, so a motor's work over a step
+    is exactly its applied torque times its angle change.
+    """
+    names = [f"{leg}.{j}" for leg in plant.legs for j in ("hip", "knee")]
+    e0 = plant.energy()["total"]
+    work, balance, contact = 0.0, [], []
+    for k in range(int(round(seconds / STEP))):
+        before = np.array([plant.get(f"{n}.angle") for n in names])
+        pd_step(plant, k)
+        after = np.array([plant.get(f"{n}.angle") for n in names])
+        tau = np.array([plant.get(f"{n}.torque_applied") for n in names])
+        work += float(tau @ (after - before))
+        balance.append(plant.energy()["total"] - e0 - work)
+        contact.append(sum(plant.get(f"{leg}.toe.contact_force") for leg in plant.legs))
+    return np.array(balance), np.array(contact)

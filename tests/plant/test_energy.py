@@ -17,7 +17,7 @@ import pytest
 
 from plant import LaelapsPlant
 
-from .helpers import pd_step, started
+from .helpers import energy_balance, started
 
 DROP = 0.03  # m above touching
 SECONDS = 0.2
@@ -27,18 +27,8 @@ def drop(reduced: bool, internal_step: float = 5e-4):
     plant = started(LaelapsPlant(reduced=reduced, friction=0.0, contact_damping=0.0,
                                  spring_damping=0.0, spectral_radius=1.0, start_height=DROP,
                                  internal_step=internal_step))
-    names = [f"{leg}.{j}" for leg in plant.legs for j in ("hip", "knee")]
-    e0 = plant.energy()["total"]
-    work, balance, contact = 0.0, [], []
-    for k in range(int(SECONDS / 1e-3)):
-        before = np.array([plant.get(f"{n}.angle") for n in names])
-        pd_step(plant, k)
-        after = np.array([plant.get(f"{n}.angle") for n in names])
-        tau = np.array([plant.get(f"{n}.torque_applied") for n in names])
-        work += float(tau @ (after - before))
-        balance.append(plant.energy()["total"] - e0 - work)
-        contact.append(sum(plant.get(f"{leg}.toe.contact_force") for leg in plant.legs))
-    return plant, np.array(balance), np.array(contact)
+    balance, contact = energy_balance(plant, SECONDS)
+    return plant, balance, contact
 
 
 @pytest.fixture(scope="module")

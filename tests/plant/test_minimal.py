@@ -13,7 +13,7 @@ from plant import LaelapsPlant, MinimalPlant
 from plant.laelaps import GRAVITY, LEGS, leg_forward_kinematics
 from plant.terrain import Terrain
 
-from .helpers import STEP, pd_step, run_pd, started
+from .helpers import STEP, energy_balance, run_pd, started
 
 TORQUES = {"LF.hip.torque": 2.0, "LF.knee.torque": -1.5, "RH.hip.torque": -1.0,
            "RH.knee.torque": 3.0, "LH.knee.torque": 0.5}
@@ -187,18 +187,8 @@ def drop(internal_step: float, seconds: float = 0.2, height: float = 0.03,
     plant = started(MinimalPlant(friction=0.0, contact_damping=0.0, spring_damping=0.0,
                                  start_height=height, internal_step=internal_step,
                                  reduced=reduced))
-    names = [f"{leg}.{j}" for leg in LEGS for j in ("hip", "knee")]
-    e0 = plant.energy()["total"]
-    work, balance, contact = 0.0, [], []
-    for k in range(int(round(seconds / STEP))):
-        before = np.array([plant.get(f"{n}.angle") for n in names])
-        pd_step(plant, k)
-        after = np.array([plant.get(f"{n}.angle") for n in names])
-        tau = np.array([plant.get(f"{n}.torque_applied") for n in names])
-        work += float(tau @ (after - before))
-        balance.append(plant.energy()["total"] - e0 - work)
-        contact.append(sum(plant.get(f"{leg}.toe.contact_force") for leg in LEGS))
-    return plant, np.array(balance), np.array(contact)
+    balance, contact = energy_balance(plant, seconds)
+    return plant, balance, contact
 
 
 @MECHANISMS
