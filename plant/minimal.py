@@ -285,7 +285,6 @@ class MinimalPlant(Component):
         else:
             parts = full_masses(self.params, self.rotor_inertia)
             trunk = parts["trunk"]
-        self.masses = parts
         self._com_local = trunk.com.copy()            # trunk CoM in the body frame, m
         self._offset = lp.line_offset
         self._hips = np.array([bp.hip_position(leg) for leg in self._legs]) - trunk.com
