@@ -57,6 +57,7 @@ from .parallel import EvalResult, EvalWorker, SerialEvaluator, actor_weights, ru
 CHECKPOINT_NAME = "checkpoint.pt"
 BEST_ACTOR_NAME = "actor_best.pt"
 LATEST_ACTOR_NAME = "actor_latest.pt"
+SNAPSHOT_ACTOR_NAME = "actor_step_{step:06d}.pt"
 ENV_STATE_LIMIT_BYTES = 32 * 2**20
 CHECKPOINT_KEYS = ("kind", "agent", "loop", "config", "rng", "env", "env_rng")
 
@@ -89,6 +90,9 @@ class TrainConfig:
     save_env_state : bool
         Try to pickle the training env into checkpoints, for a bit-exact resume
         mid-episode (skipped silently when the env cannot be pickled or exceeds 32 MiB).
+    keep_actors : bool
+        Also keep the actor of every evaluation, as ``actor_step_NNNNNN.pt`` (step number),
+        to choose the shipped policy afterwards on more episodes than the evaluations ran.
     init_policy : str or None
         Policy file (``laelaps evaluate``'s format) whose weights the actor and its
         target start from, instead of a random initialisation: training that refines a
@@ -105,6 +109,7 @@ class TrainConfig:
     progress: bool | None = None
     tensorboard: bool = True
     save_env_state: bool = True
+    keep_actors: bool = False
     init_policy: str | None = None
     ddpg: DDPGConfig = field(default_factory=DDPGConfig)
 
@@ -133,9 +138,10 @@ class TrainConfig:
         return cls(**d)
 
 
-#: Settings that may differ between a run and its resumption.
+#: Settings that may differ between a run and its resumption (``ddpg.ou_sigma``: less
+#: exploration for the rest of a run; the noise process keeps its state).
 RESUMABLE_CHANGES = frozenset({"total_steps", "parallel_eval", "progress", "tensorboard",
-                               "save_env_state"})
+                               "save_env_state", "keep_actors", "ddpg.ou_sigma"})
 
 
 @dataclass
@@ -271,7 +277,8 @@ def _check_resumable(path: Path, saved: dict[str, Any], config: TrainConfig) -> 
     saved = {**defaults, **saved, "ddpg": {**defaults["ddpg"], **saved.get("ddpg", {})}}
     diffs = [k for k in mine if k not in RESUMABLE_CHANGES and k != "ddpg"
              and mine[k] != saved.get(k)]
-    diffs += [f"ddpg.{k}" for k, v in mine["ddpg"].items() if saved["ddpg"].get(k) != v]
+    diffs += [f"ddpg.{k}" for k, v in mine["ddpg"].items()
+              if saved["ddpg"].get(k) != v and f"ddpg.{k}" not in RESUMABLE_CHANGES]
     if diffs:
         shown = ", ".join(f"{k} ({_lookup(saved, k)!r} there, {_lookup(mine, k)!r} here)"
                           for k in diffs)
@@ -365,6 +372,9 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
     else:
         check_compatible(ckpt_path, payload["agent"], obs_dim, act_dim, config.ddpg.hidden)
         _check_resumable(ckpt_path, payload["config"], config)
+        if payload["config"]["ddpg"]["ou_sigma"] != config.ddpg.ou_sigma:
+            print(f"resuming with exploration noise sigma {config.ddpg.ou_sigma} "
+                  f"({payload['config']['ddpg']['ou_sigma']} before)", file=sys.stderr)
         agent.load_state_dict(payload["agent"])
         loop = _Loop(**payload["loop"])
         env, obs = _restore_env(payload, env, loop, agent, config)
@@ -440,6 +450,9 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
                 obs = next_obs
             if loop.step % config.eval_interval == 0 or loop.step == config.total_steps:
                 pending_actors[loop.step] = _actor_copy(agent)
+                if config.keep_actors:
+                    export_policy(agent.actor, out / SNAPSHOT_ACTOR_NAME.format(step=loop.step),
+                                  {"step": loop.step})
                 evaluator.submit(loop.step, actor_weights(agent.actor))
                 loop.obs = np.asarray(obs, dtype=np.float64).tolist()
                 loop.wall_s = wall_before + time.perf_counter() - t_start

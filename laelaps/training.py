@@ -68,7 +68,10 @@ def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
                         help="critic-only gradient steps before the actor learns (default 0)")
     parser.add_argument("--noise-sigma", type=float, default=None, metavar="SIGMA",
                         help="exploration noise scale in action units (default 0.2, the "
-                             "paper's; smaller when refining a trained actor)")
+                             "paper's; smaller when refining a trained actor; with --resume: "
+                             "the run's own unless given)")
+    parser.add_argument("--keep-actors", action="store_true",
+                        help="also keep the actor of every evaluation (actor_step_NNNNNN.pt)")
 
 
 def train_command(args: argparse.Namespace) -> int:
@@ -85,18 +88,29 @@ def train_command(args: argparse.Namespace) -> int:
     if args.init_policy is not None and not Path(args.init_policy).is_file():
         raise CliError(f"--init-policy: no policy file {args.init_policy}")
     scenario, env_fn = _scenario_env(path, args.time_limit, args.start_jitter)
+    out = Path(args.out) if args.out else Path(TRAIN_OUT) / f"train-{scenario.name}"
     base = TrainConfig()
-    config = replace(base, total_steps=args.steps or base.total_steps,
+    sigma = args.noise_sigma
+    if sigma is None:
+        sigma = _run_noise_sigma(out) if args.resume else None
+        sigma = base.ddpg.ou_sigma if sigma is None else sigma
+    config = replace(base, keep_actors=args.keep_actors, total_steps=args.steps or base.total_steps,
                      eval_interval=args.eval_interval or base.eval_interval,
                      parallel_eval=not args.serial, init_policy=args.init_policy,
                      ddpg=replace(base.ddpg, seed=args.seed, actor_delay=args.actor_delay,
-                                  ou_sigma=(base.ddpg.ou_sigma if args.noise_sigma is None
-                                            else args.noise_sigma)))
-    out = Path(args.out) if args.out else Path(TRAIN_OUT) / f"train-{scenario.name}"
+                                  ou_sigma=sigma))
     result = train(env_fn, config, out, resume=args.resume)
     print(f"trained {scenario.name}: best evaluation reward {result_best(result)}")
     print(out.resolve())
     return 0
+
+
+def _run_noise_sigma(out: Path) -> float | None:
+    """The exploration noise of the run in ``out`` (its config.json), None if unreadable."""
+    try:
+        return float(json.loads((out / "config.json").read_text())["ddpg"]["ou_sigma"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
 
 
 def result_best(result: Any) -> str:

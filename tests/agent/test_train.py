@@ -256,3 +256,21 @@ def test_init_policy_of_other_sizes_is_refused(tmp_path):
 def test_negative_actor_delay_is_refused():
     with pytest.raises(ConfigurationError, match="actor_delay"):
         DDPGConfig(actor_delay=-1)
+
+
+def test_keep_actors_exports_every_evaluation(tmp_path):
+    res = train(PENDULUM, replace(SMALL, keep_actors=True), tmp_path)
+    names = sorted(p.name for p in tmp_path.glob("actor_step_*.pt"))
+    assert names == ["actor_step_000150.pt", "actor_step_000300.pt", "actor_step_000400.pt"]
+    last = load_policy(tmp_path / "actor_step_000400.pt")
+    assert last.metadata["step"] == 400
+    obs = np.array([0.3, -0.2, 0.1], np.float32)
+    np.testing.assert_allclose(last(obs), res.agent.act(obs, explore=False), atol=1e-6)
+
+
+def test_resume_may_lower_the_exploration_noise(tmp_path, capsys):
+    train(PENDULUM, replace(SMALL, total_steps=150), tmp_path)
+    quiet = replace(SMALL, ddpg=replace(SMALL.ddpg, ou_sigma=0.05))
+    res = train(PENDULUM, quiet, tmp_path, resume=True)
+    assert res.steps == 400 and res.agent.noise.sigma == 0.05
+    assert "noise sigma 0.05 (0.2 before)" in capsys.readouterr().err
