@@ -210,6 +210,7 @@ register("demo", f"the shipped policy climbing the 10 deg ramp (else {DEMO_SCENA
          _add_demo_arguments, "laelaps.cli:demo_command")
 
 from . import figures as _figures  # noqa: E402,F401  (registers figures)
+from . import selection as _selection  # noqa: E402,F401  (registers select)
 from . import training as _training  # noqa: E402,F401  (registers train and evaluate)
 
 

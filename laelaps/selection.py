@@ -1,0 +1,160 @@
+"""``laelaps select``: rank a training run's kept actors on more episodes than it evaluated.
+
+A run trained with ``--keep-actors`` holds ``actor_step_NNNNNN.pt`` for every evaluation.
+Its own evaluations (2 deterministic episodes, as the paper) are a weak guide to how
+robust an actor is, so ``select`` evaluates each kept actor on ``--episodes`` seeded
+episodes (seeds ``--seed`` .. ``--seed + episodes - 1``: choose them apart from the seeds
+the results are reported on) and ranks them: first by the episodes that reached the end
+with a lateral drift within ``--drift-limit``, then by the episodes that reached the end,
+then by the mean distance along the slope.
+
+Each actor's evaluation goes to ``RUN/selection/actor_step_NNNNNN/evaluation.json``; an
+actor that already has one there (with the same seeds and settings) is not run again, so
+``select`` can be repeated while the run goes on. The ranking is printed and written to
+``RUN/selection.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import re
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from cosim.files import write_atomic
+
+from .cli import CliError, register
+
+SNAPSHOT_PATTERN = re.compile(r"actor_step_(\d+)\.pt$")
+SELECTION_DIR = "selection"
+SELECTION_FILE = "selection.json"
+
+
+def _add_select_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("run", metavar="RUN", help="training run folder (kept actors)")
+    parser.add_argument("scenario", metavar="SCENARIO", help="scenario file of the task (TOML)")
+    parser.add_argument("--episodes", type=int, default=10, help="episodes per actor (default 10)")
+    parser.add_argument("--seed", type=int, default=100,
+                        help="seed of the first episode (default 100, apart from the 0-9 "
+                             "that results are reported on)")
+    parser.add_argument("--time-limit", type=float, default=None,
+                        help="episode time limit, s (default 30)")
+    parser.add_argument("--start-jitter", type=float, default=0.21, metavar="S",
+                        help="seeded random start, 0..S s of neutral trotting (default 0.21)")
+    parser.add_argument("--drift-limit", type=float, default=0.05, metavar="M",
+                        help="lateral drift that counts as on target, m (default 0.05)")
+    parser.add_argument("--from-step", type=int, default=0, metavar="N",
+                        help="only actors kept at step N or later (default 0)")
+    parser.add_argument("--workers", type=int, default=1, metavar="N",
+                        help="evaluate N actors at a time, one process each (default 1)")
+
+
+def kept_actors(run: Path, from_step: int = 0) -> list[tuple[int, Path]]:
+    """``(step, path)`` of the run's kept actors from ``from_step`` on, by step."""
+    found = []
+    for path in run.glob("actor_step_*.pt"):
+        match = SNAPSHOT_PATTERN.search(path.name)
+        if match and int(match.group(1)) >= from_step:
+            found.append((int(match.group(1)), path))
+    return sorted(found)
+
+
+def score(report: dict[str, Any], drift_limit: float) -> dict[str, Any]:
+    """The ranking figures of one evaluation report."""
+    wins = [e for e in report["episode"] if e["success"]]
+    on_target = [e for e in wins if e["drift"] is not None and abs(e["drift"]) <= drift_limit]
+    drifts = [abs(e["drift"]) for e in wins if e["drift"] is not None]
+    return {"successes": len(wins), "on_target": len(on_target), "episodes": report["episodes"],
+            "mean_distance": report["mean_distance"],
+            "max_drift": max(drifts) if drifts else None}
+
+
+def rank_key(row: dict[str, Any]) -> tuple[int, int, float]:
+    """Sort key, best first when sorted in reverse."""
+    return row["on_target"], row["successes"], row["mean_distance"]
+
+
+def _evaluate_actor(env_fn: Any, actor: str, seeds: list[int], folder: str,
+                    settings: dict[str, Any]) -> dict[str, Any]:
+    from .training import _evaluate_seeds
+
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    report = _evaluate_seeds(env_fn, actor, seeds, out)
+    report.update(policy=str(Path(actor).resolve()), **settings)
+    write_atomic(out / "evaluation.json", json.dumps(report, indent=2) + "\n")
+    return report
+
+
+def _cached(folder: Path, settings: dict[str, Any]) -> dict[str, Any] | None:
+    try:
+        report = json.loads((folder / "evaluation.json").read_text())
+    except (OSError, ValueError):
+        return None
+    same = all(report.get(k) == v for k, v in settings.items())
+    return report if same else None
+
+
+def select_command(args: argparse.Namespace) -> int:
+    """Evaluate the run's kept actors, print and write their ranking."""
+    from .training import _scenario_env
+
+    run = Path(args.run)
+    if not run.is_dir():
+        raise CliError(f"no training run folder {run}")
+    if args.episodes < 1:
+        raise CliError(f"--episodes must be >= 1, got {args.episodes}")
+    if args.workers < 1:
+        raise CliError(f"--workers must be >= 1, got {args.workers}")
+    if not args.start_jitter >= 0:
+        raise CliError(f"--start-jitter must be >= 0 s, got {args.start_jitter}")
+    if not args.drift_limit > 0:
+        raise CliError(f"--drift-limit must be > 0 m, got {args.drift_limit}")
+    actors = kept_actors(run, args.from_step)
+    if not actors:
+        raise CliError(f"{run} holds no kept actors (actor_step_*.pt) from step "
+                       f"{args.from_step} on: train with --keep-actors")
+    scenario, env_fn = _scenario_env(Path(args.scenario), args.time_limit, args.start_jitter)
+    seeds = list(range(args.seed, args.seed + args.episodes))
+    settings = {"scenario": str(Path(args.scenario).resolve()), "seeds": seeds,
+                "time_limit": env_fn.config.time_limit, "start_jitter": args.start_jitter}
+    reports: dict[int, dict[str, Any]] = {}
+    todo = []
+    for step, path in actors:
+        folder = run / SELECTION_DIR / path.stem
+        cached = _cached(folder, settings)
+        if cached is not None:
+            reports[step] = cached
+        else:
+            todo.append((step, path, folder))
+    if args.workers == 1 or len(todo) < 2:
+        for step, path, folder in todo:
+            reports[step] = _evaluate_actor(env_fn, str(path), seeds, str(folder), settings)
+    else:
+        with ProcessPoolExecutor(min(args.workers, len(todo)),
+                                 mp_context=mp.get_context("spawn")) as pool:
+            done = pool.map(_evaluate_actor, [env_fn] * len(todo), [str(p) for _, p, _ in todo],
+                            [seeds] * len(todo), [str(f) for *_, f in todo],
+                            [settings] * len(todo))
+            for (step, _, _), report in zip(todo, done, strict=True):
+                reports[step] = report
+    rows = sorted(({"step": step, "actor": str(path), **score(reports[step], args.drift_limit)}
+                   for step, path in actors), key=rank_key, reverse=True)
+    write_atomic(run / SELECTION_FILE, json.dumps(
+        {**settings, "drift_limit": args.drift_limit, "ranking": rows}, indent=2) + "\n")
+    print(f"{scenario.name}: {len(rows)} actors, {args.episodes} episodes each (seeds "
+          f"{seeds[0]}-{seeds[-1]}), best first")
+    print(f"{'step':>7} {'end':>5} {'drift ok':>8} {'mean dist':>9} {'max drift':>9}")
+    for r in rows:
+        drift = "-" if r["max_drift"] is None else f"{r['max_drift']:.3f}"
+        print(f"{r['step']:>7} {r['successes']:>5} {r['on_target']:>8} "
+              f"{r['mean_distance']:>9.3f} {drift:>9}")
+    print((run / SELECTION_FILE).resolve())
+    return 0
+
+
+register("select", "rank a run's kept actors on seeded episodes (choose the one to ship)",
+         _add_select_arguments, "laelaps.selection:select_command")
