@@ -104,6 +104,13 @@ def test_train_refines_the_shipped_policy(tmp_path, capsys):
     config = json.loads((out / "config.json").read_text())
     assert config["init_policy"].endswith("ramp_up_10.pt")
     assert config["ddpg"]["actor_delay"] == 5 and config["ddpg"]["ou_sigma"] == 0.05
+    resume = ["train", TASK, "--steps", "2", "--eval-interval", "1", "--serial", "--time-limit",
+              "1", "--init-policy", str(ROOT / "policies" / "ramp_up_10.pt"), "--actor-delay",
+              "5", "--out", str(out), "--resume", "--keep-actors"]
+    assert main(resume) == 0                    # keeps its own noise when none is given
+    config = json.loads((out / "config.json").read_text())
+    assert config["ddpg"]["ou_sigma"] == 0.05 and config["keep_actors"]
+    assert (out / "actor_step_000002.pt").is_file()
 
 
 @pytest.mark.parametrize("args, match", [
