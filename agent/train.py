@@ -384,7 +384,8 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
             reward = load_policy(best).metadata.get("eval_reward", -math.inf)
             loop.best_eval_reward = max(loop.best_eval_reward, float(reward))
     out.mkdir(parents=True, exist_ok=True)
-    for name in (CHECKPOINT_NAME, BEST_ACTOR_NAME, LATEST_ACTOR_NAME, "progress.csv"):
+    for name in (CHECKPOINT_NAME, BEST_ACTOR_NAME, LATEST_ACTOR_NAME, "progress.csv",
+                 SNAPSHOT_ACTOR_NAME.replace("{step:06d}", "*")):
         for stale in out.glob(f".{name}.*.tmp"):   # left by a write that a kill cut short
             stale.unlink()
     (out / "config.json").write_text(json.dumps(config.to_dict(), indent=2) + "\n")
