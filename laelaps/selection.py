@@ -79,11 +79,11 @@ def rank_key(row: dict[str, Any]) -> tuple[int, int, float]:
 
 def _evaluate_actor(env_fn: Any, actor: str, seeds: list[int], folder: str,
                     settings: dict[str, Any]) -> dict[str, Any]:
-    from .training import _evaluate_seeds
+    from .training import evaluate_seeds
 
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
-    report = _evaluate_seeds(env_fn, actor, seeds, out)
+    report = evaluate_seeds(env_fn, actor, seeds, out)
     report.update(policy=str(Path(actor).resolve()), **settings)
     write_atomic(out / "evaluation.json", json.dumps(report, indent=2) + "\n")
     return report
@@ -100,7 +100,7 @@ def _cached(folder: Path, settings: dict[str, Any]) -> dict[str, Any] | None:
 
 def select_command(args: argparse.Namespace) -> int:
     """Evaluate the run's kept actors, print and write their ranking."""
-    from .training import _scenario_env
+    from .training import scenario_env
 
     run = Path(args.run)
     if not run.is_dir():
@@ -117,7 +117,7 @@ def select_command(args: argparse.Namespace) -> int:
     if not actors:
         raise CliError(f"{run} holds no kept actors (actor_step_*.pt) from step "
                        f"{args.from_step} on: train with --keep-actors")
-    scenario, env_fn = _scenario_env(Path(args.scenario), args.time_limit, args.start_jitter)
+    scenario, env_fn = scenario_env(Path(args.scenario), args.time_limit, args.start_jitter)
     seeds = list(range(args.seed, args.seed + args.episodes))
     settings = {"scenario": str(Path(args.scenario).resolve()), "seeds": seeds,
                 "time_limit": env_fn.config.time_limit, "start_jitter": args.start_jitter}

@@ -25,8 +25,13 @@ from .cli import CliError, register
 TRAIN_OUT = "runs"
 
 
-def _scenario_env(path: Path, time_limit: float | None, start_jitter: float = 0.0):
-    """A picklable env factory for ``path``, its ramp angle read from the scenario."""
+def scenario_env(path: Path, time_limit: float | None,
+                 start_jitter: float = 0.0) -> tuple[Any, Any]:
+    """The scenario of ``path`` and a picklable factory of its task's env.
+
+    The env's ramp angle is read from the scenario; ``time_limit`` (s, None: the env's
+    default) and ``start_jitter`` (s) set the episodes.
+    """
     from agent.env import EnvConfig, ScenarioEnvFactory
     from cosim.scenario import read_scenario
 
@@ -87,7 +92,7 @@ def train_command(args: argparse.Namespace) -> int:
         raise CliError(f"--noise-sigma must be >= 0, got {args.noise_sigma}")
     if args.init_policy is not None and not Path(args.init_policy).is_file():
         raise CliError(f"--init-policy: no policy file {args.init_policy}")
-    scenario, env_fn = _scenario_env(path, args.time_limit, args.start_jitter)
+    scenario, env_fn = scenario_env(path, args.time_limit, args.start_jitter)
     out = Path(args.out) if args.out else Path(TRAIN_OUT) / f"train-{scenario.name}"
     base = TrainConfig()
     sigma = args.noise_sigma
@@ -167,20 +172,20 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int, seed: i
         raise CliError(f"--start-jitter must be >= 0 s, got {start_jitter}")
     if workers < 1:
         raise CliError(f"--workers must be >= 1, got {workers}")
-    scenario, env_fn = _scenario_env(scenario_path, time_limit, start_jitter)
+    scenario, env_fn = scenario_env(scenario_path, time_limit, start_jitter)
     _, label = _policy(policy_name)  # refuses a bad policy file before any work
     folder = make_run_folder(out, f"evaluate-{scenario.name}")
     seeds = list(range(seed, seed + episodes))
     workers = min(workers, episodes)
     if workers == 1:
-        report = _evaluate_seeds(env_fn, policy_name, seeds, folder)
+        report = evaluate_seeds(env_fn, policy_name, seeds, folder)
     else:
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
 
         chunks = [seeds[i::workers] for i in range(workers)]
         with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
-            parts = list(pool.map(_evaluate_seeds, [env_fn] * workers,
+            parts = list(pool.map(evaluate_seeds, [env_fn] * workers,
                                   [policy_name] * workers, chunks, [folder] * workers))
         report = summarize(sorted((e for p in parts for e in p["episode"]),
                                   key=lambda e: e["seed"]))
@@ -190,7 +195,7 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int, seed: i
     return folder, report
 
 
-def _evaluate_seeds(env_fn: Any, policy_name: str, seeds: list[int],
+def evaluate_seeds(env_fn: Any, policy_name: str, seeds: list[int],
                     folder: Path) -> dict[str, Any]:
     """One process's share of an evaluation: build the env and policy, run ``seeds``."""
     policy, _ = _policy(policy_name)
