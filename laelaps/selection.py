@@ -100,17 +100,12 @@ def _cached(folder: Path, settings: dict[str, Any]) -> dict[str, Any] | None:
 
 def select_command(args: argparse.Namespace) -> int:
     """Evaluate the run's kept actors, print and write their ranking."""
-    from .training import scenario_env
+    from .training import check_evaluation_options, scenario_env
 
     run = Path(args.run)
     if not run.is_dir():
         raise CliError(f"no training run folder {run}")
-    if args.episodes < 1:
-        raise CliError(f"--episodes must be >= 1, got {args.episodes}")
-    if args.workers < 1:
-        raise CliError(f"--workers must be >= 1, got {args.workers}")
-    if not args.start_jitter >= 0:
-        raise CliError(f"--start-jitter must be >= 0 s, got {args.start_jitter}")
+    check_evaluation_options(args.episodes, args.start_jitter, args.workers)
     if not args.drift_limit > 0:
         raise CliError(f"--drift-limit must be > 0 m, got {args.drift_limit}")
     actors = kept_actors(run, args.from_step)

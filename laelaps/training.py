@@ -166,12 +166,7 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int, seed: i
     """
     from .results import make_run_folder
 
-    if episodes < 1:
-        raise CliError(f"--episodes must be >= 1, got {episodes}")
-    if not start_jitter >= 0:
-        raise CliError(f"--start-jitter must be >= 0 s, got {start_jitter}")
-    if workers < 1:
-        raise CliError(f"--workers must be >= 1, got {workers}")
+    check_evaluation_options(episodes, start_jitter, workers)
     scenario, env_fn = scenario_env(scenario_path, time_limit, start_jitter)
     _, label = _policy(policy_name)  # refuses a bad policy file before any work
     folder = make_run_folder(out, f"evaluate-{scenario.name}")
@@ -193,6 +188,16 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int, seed: i
                   time_limit=env_fn.config.time_limit, start_jitter=start_jitter)
     write_atomic(folder / "evaluation.json", json.dumps(report, indent=2) + "\n")
     return folder, report
+
+
+def check_evaluation_options(episodes: int, start_jitter: float, workers: int) -> None:
+    """Refuse, with a one-line CliError, episodes < 1, start jitter < 0 s or workers < 1."""
+    if episodes < 1:
+        raise CliError(f"--episodes must be >= 1, got {episodes}")
+    if not start_jitter >= 0:
+        raise CliError(f"--start-jitter must be >= 0 s, got {start_jitter}")
+    if workers < 1:
+        raise CliError(f"--workers must be >= 1, got {workers}")
 
 
 def evaluate_seeds(env_fn: Any, policy_name: str, seeds: list[int],
