@@ -43,7 +43,7 @@ if TYPE_CHECKING:  # pragma: no cover
 ALGORITHMS = ("gauss-seidel", "jacobi")
 
 TOP_KEYS = ("description", "connections", "simulation", "components", "connect", "inputs",
-            "record", "plots")
+            "record", "plots", "task")
 SIMULATION_KEYS = ("step_size", "stop_time", "start_time", "algorithm")
 COMPONENT_KEYS = ("type", "fmu", "rate", "options", "parameters")
 CONNECT_KEYS = ("from", "to")
@@ -123,7 +123,10 @@ class Scenario:
     """A parsed, checked scenario file; :meth:`build` turns it into a Master.
 
     Times are in s. ``record`` is None when the file does not list variables (then every
-    output of every component is recorded).
+    output of every component is recorded). ``task`` is the file's ``[task]`` table as
+    written (numbers, strings, booleans and arrays of them): settings for whoever runs the
+    scenario as a task, such as :class:`agent.LaelapsEnv`, which checks its keys. The
+    master ignores it.
     """
 
     path: Path
@@ -139,6 +142,7 @@ class Scenario:
     record: tuple[str, ...] | None = None
     decimation: int = 1
     plots: tuple[PlotSpec, ...] = ()
+    task: dict[str, Any] = field(default_factory=dict)
 
     # ------------------------------------------------------------------ small helpers
     @property
@@ -419,6 +423,8 @@ class Scenario:
             out["record"]["variables"] = record
         if plots:
             out["plots"] = plots
+        if self.task:
+            out["task"] = dict(self.task)
         return out
 
 
@@ -553,6 +559,19 @@ class _Parser:
         walk(value, "")
         return out
 
+    def plain_table(self, value: Any, key: str) -> dict[str, Any]:
+        """A table of name -> number, string, boolean or array of those (no sub-tables)."""
+        self.table(value, key, None)
+        for k, v in value.items():
+            items = v if isinstance(v, list) else [v]
+            for item in items:
+                if not isinstance(item, bool | int | float | str):
+                    self.fail(_join(key, k), f"got {_describe(v)}, expected a number, string, "
+                              "boolean or an array of them")
+                if isinstance(item, float) and not math.isfinite(item):
+                    self.fail(_join(key, k), f"got {v!r}, expected finite numbers")
+        return dict(value)
+
     # -------------------------------------------------------------- sections
     def scenario(self, data: dict[str, Any]) -> Scenario:
         self.table(data, "(top level)", TOP_KEYS, ("simulation",))
@@ -592,8 +611,10 @@ class _Parser:
             record = self.patterns(record_table["variables"], "record.variables", names)
         decimation = self.integer(record_table.get("decimation", 1), "record.decimation", 1)
         plots = self.plot_specs(data.get("plots", []), names)
+        task = self.plain_table(data.get("task", {}), "task")
         return Scenario(self.path.resolve(), step, stop, start, algorithm, description,
-                        components, connect, connections, inputs, record, decimation, plots)
+                        components, connect, connections, inputs, record, decimation, plots,
+                        task)
 
     def component(self, name: str, spec: Any) -> ComponentSpec:
         key = f"components.{_quote(name)}"

@@ -209,6 +209,19 @@ def test_with_stop_time_checks_like_the_file(tmp_path):
         sc.with_stop_time(-1.0, key="--stop-time")
 
 
+def test_task_table_is_kept_as_written_and_ignored_by_the_master(tmp_path):
+    doc = base_doc()
+    doc["task"] = {"agent_period": 0.5, "observe": ["roll", "y"], "flag": True, "name": "a"}
+    scenario = read_scenario(write(tmp_path, dump_toml(doc)))
+    assert scenario.task == doc["task"]
+    assert scenario.resolved()["task"] == doc["task"]
+    assert read_scenario(write(tmp_path, BASE, "plain.toml")).task == {}
+    assert "task" not in read_scenario(write(tmp_path, BASE, "plain.toml")).resolved()
+    master = scenario.build()
+    master.initialize()
+    master.step()  # the task table changes nothing about the system
+
+
 def test_scenario_error_is_a_configuration_error():
     err = ScenarioError("x.toml", "simulation.step_size", "bad\nvalue")
     assert isinstance(err, ConfigurationError) and str(err) == "x.toml: simulation.step_size: " \
@@ -341,6 +354,11 @@ MISTAKES = [
     (lambda d: _set(d, ["plots"], [{"title": "x", "variables": ["lag.y"], "ylim": 1}]),
      ["plots[0].ylim: unknown key"]),
     (lambda d: _set(d, ["description"], 3), ["description: got an integer 3"]),
+    (lambda d: _set(d, ["task"], {"period": {"value": 1.0}}),
+     ["task.period", "got a table", "expected a number, string, boolean or an array"]),
+    (lambda d: _set(d, ["task"], {"period": [1.0, {"a": 1}]}),
+     ["task.period", "expected a number, string, boolean or an array"]),
+    (lambda d: _set(d, ["task"], "fast"), ["task: got a string 'fast', expected a table"]),
 ]
 
 
