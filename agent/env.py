@@ -12,8 +12,8 @@ scenario file or a factory returning a ready :class:`cosim.Master`.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -21,10 +21,17 @@ import gymnasium as gym
 import numpy as np
 
 from cosim import ConfigurationError, Master, StepFailed, load_scenario
+from cosim.scenario import ScenarioError
 
 #: Paper toe numbering 1..4 = RH, RF, LF, LH (diagonal pairs RH+LF and RF+LH).
 TOE_ORDER = ("RH", "RF", "LF", "LH")
+#: The paper's observation: body attitude (rad) and angular rates (rad/s).
 OBSERVED = ("roll", "pitch", "yaw", "wx", "wy", "wz")
+#: What an observation may hold besides: ``y``, the lateral offset from the episode's
+#: start (m, the quantity the drift reward and limit use), and ``vy``, the body's lateral
+#: velocity (m/s).
+OBSERVABLE = (*OBSERVED, "y", "vy")
+_ANGLES = ("roll", "pitch", "yaw")
 
 #: The 10 deg up-ramp task, shipped with the project.
 DEFAULT_SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "ramp_up_10.toml"
@@ -57,6 +64,9 @@ class EnvConfig:
         0 .. ``start_jitter`` s with the neutral action (mid-range centres) before the
         episode begins, so episodes start at different gait phases and transients.
         0 (default) starts every episode from the same state.
+    observe : tuple of str
+        The observation, in order: names from :data:`OBSERVABLE`. Default: the paper's
+        six (:data:`OBSERVED`).
     plant, controller : str
         Component names in the master.
     """
@@ -74,6 +84,7 @@ class EnvConfig:
     xc_range: tuple[float, float] = (-0.1, 0.1)
     yc_range: tuple[float, float] = (-0.55, -0.50)
     start_jitter: float = 0.0
+    observe: tuple[str, ...] = OBSERVED
     plant: str = "plant"
     controller: str = "controller"
     extra_info: tuple[str, ...] = field(default=("body.z",))
@@ -92,6 +103,70 @@ class EnvConfig:
             lo, hi = getattr(self, name)
             if not lo < hi:
                 raise ConfigurationError(f"EnvConfig.{name} must be (low, high) with low < high")
+        unknown = [n for n in self.observe if n not in OBSERVABLE]
+        if not self.observe or unknown or len(set(self.observe)) != len(self.observe):
+            raise ConfigurationError(
+                f"EnvConfig.observe must be distinct names from {', '.join(OBSERVABLE)}, "
+                f"got {list(self.observe)}"
+            )
+
+    @classmethod
+    def from_task(cls, task: Mapping[str, object], path: str | Path,
+                  base: EnvConfig | None = None) -> EnvConfig:
+        """The settings of a scenario file's ``[task]`` table over ``base`` (or the defaults).
+
+        Parameters
+        ----------
+        task : mapping
+            The table as read (:attr:`cosim.Scenario.task`); its keys are among
+            :data:`TASK_KEYS`, arrays stand for the tuple fields.
+        path : str or Path
+            The scenario file, for messages.
+        base : EnvConfig, optional
+            Settings the table overrides.
+
+        Raises
+        ------
+        ScenarioError
+            An unknown key, a value of the wrong kind, or settings the config refuses.
+        """
+        defaults = {f.name: f.default for f in fields(cls)}
+        values: dict[str, object] = {}
+        for key, value in task.items():
+            where = f"task.{key}"
+            if key not in TASK_KEYS:
+                raise ScenarioError(path, where, "unknown key; expected one of: "
+                                    + ", ".join(TASK_KEYS))
+            default = defaults[key]
+            if isinstance(default, tuple):
+                kind = str if key == "observe" else float
+                if not isinstance(value, list) or not all(_is_kind(v, kind) for v in value) \
+                        or (kind is float and len(value) != 2):
+                    want = ("an array of names from " + ", ".join(OBSERVABLE) if kind is str
+                            else "an array [low, high] of two numbers")
+                    raise ScenarioError(path, where, f"got {value!r}, expected {want}")
+                values[key] = tuple(float(v) if kind is float else v for v in value)
+            elif _is_kind(value, float):
+                values[key] = float(value)
+            else:
+                raise ScenarioError(path, where, f"got {value!r}, expected a number")
+        try:
+            return replace(base or cls(), **values)
+        except ConfigurationError as exc:
+            raise ScenarioError(path, "task", str(exc)) from None
+
+
+#: The :class:`EnvConfig` fields a scenario's ``[task]`` table may set (the ramp angle
+#: comes from the plant, the component names from the scenario itself).
+TASK_KEYS = ("agent_period", "time_limit", "goal_distance", "max_roll", "max_pitch", "max_yaw",
+             "max_lateral", "w_forward", "w_drift", "xc_range", "yc_range", "start_jitter",
+             "observe")
+
+
+def _is_kind(value: object, kind: type) -> bool:
+    if kind is float:
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    return isinstance(value, kind)
 
 
 class LaelapsEnv(gym.Env):
@@ -104,7 +179,8 @@ class LaelapsEnv(gym.Env):
     master_factory : callable, optional
         Returns a ready (not yet initialised) :class:`cosim.Master`; overrides ``scenario``.
     config : EnvConfig, optional
-        Task settings; keyword arguments override single fields.
+        Task settings; keyword arguments override single fields. Without it, the
+        scenario file's ``[task]`` table (if any) sets them over the defaults.
     randomize : callable, optional
         ``randomize(master, rng)`` called after each reset's restore (initial pose noise,
         payload, ...), with the environment's seeded generator.
@@ -112,7 +188,9 @@ class LaelapsEnv(gym.Env):
     Notes
     -----
     Observation: roll, pitch, yaw (rad) and the body's angular rates wx, wy, wz (rad/s),
-    float32. Action: 8 values in [-1, 1], ``xc1..xc4, yc1..yc4`` for toes RH, RF, LF, LH.
+    float32, as the paper; ``config.observe`` may add the lateral offset ``y`` (m) and
+    velocity ``vy`` (m/s). Action: 8 values in [-1, 1], ``xc1..xc4, yc1..yc4`` for toes
+    RH, RF, LF, LH.
     Reward per agent step: ``w_f * d(|x - x0| / cos(ramp)) - w_d * d|y - y0|`` (paper eq. 2).
     ``terminated`` on a fall, a drift, a plant failure or reaching the goal;
     ``truncated`` at the time limit.
@@ -129,13 +207,15 @@ class LaelapsEnv(gym.Env):
         **overrides: Any,
     ) -> None:
         super().__init__()
-        self.config = replace(config or EnvConfig(), **overrides)
-        cfg = self.config
         if master_factory is not None:
             self.master = master_factory()
         else:
             path = Path(scenario) if scenario is not None else DEFAULT_SCENARIO
             self.master = load_scenario(path)
+            if config is None:
+                config = EnvConfig.from_task(self.master.scenario.task, path)
+        self.config = replace(config or EnvConfig(), **overrides)
+        cfg = self.config
         self.scenario = scenario
         self._randomize = randomize
         m = self.master
@@ -145,7 +225,9 @@ class LaelapsEnv(gym.Env):
                     f"LaelapsEnv needs a component {comp!r} in the master "
                     f"(it has {', '.join(m.components)})"
                 )
-        self._obs_names = [f"{cfg.plant}.body.{n}" for n in OBSERVED]
+        self._obs_names = [f"{cfg.plant}.body.{n}" for n in cfg.observe]
+        self._obs_angles = np.array([n in _ANGLES for n in cfg.observe])
+        self._obs_y = np.array([n == "y" for n in cfg.observe])
         self._extra_info = [(n, f"{cfg.plant}.{n}") for n in cfg.extra_info
                             if m.variables(f"{cfg.plant}.{n}")]  # resolved once, not per step
         self._action_names = [f"{cfg.controller}.{leg}.toe.xc" for leg in TOE_ORDER] + [
@@ -159,7 +241,7 @@ class LaelapsEnv(gym.Env):
         self._centre_mid, self._centre_half = (hi + lo) / 2.0, (hi - lo) / 2.0
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(8,), dtype=np.float32)
         big = np.float32(np.finfo(np.float32).max)
-        bound = np.array([math.pi] * 3 + [big] * 3, dtype=np.float32)
+        bound = np.where(self._obs_angles, np.float32(math.pi), big).astype(np.float32)
         self.observation_space = gym.spaces.Box(-bound, bound, dtype=np.float32)
         self._cos_ramp = math.cos(math.radians(cfg.ramp_angle_deg))
         self._pitch_limit = cfg.max_pitch + abs(math.radians(cfg.ramp_angle_deg))
@@ -172,6 +254,11 @@ class LaelapsEnv(gym.Env):
         self._needs_reset = True
 
     # ------------------------------------------------------------------ helpers
+    @property
+    def observation_names(self) -> tuple[str, ...]:
+        """What each observation entry holds, in order (see :data:`OBSERVABLE`)."""
+        return self.config.observe
+
     def centres(self, action: np.ndarray) -> np.ndarray:
         """Ellipse centres (m) for an action in [-1, 1]: ``xc1..4, yc1..4``."""
         a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
@@ -183,9 +270,10 @@ class LaelapsEnv(gym.Env):
 
     def _observe(self) -> np.ndarray:
         m = self.master
-        obs = np.array([m.get(n) for n in self._obs_names], dtype=np.float32)
-        obs[:3] = np.clip(obs[:3], -math.pi, math.pi)
-        return obs
+        obs = np.array([m.get(n) for n in self._obs_names])
+        obs[self._obs_y] -= self._y0
+        obs[self._obs_angles] = np.clip(obs[self._obs_angles], -math.pi, math.pi)
+        return obs.astype(np.float32)
 
     def _position(self) -> tuple[float, float]:
         cfg = self.config
@@ -244,12 +332,12 @@ class LaelapsEnv(gym.Env):
         reward = cfg.w_forward * (progress - self._progress) - cfg.w_drift * (drift - self._drift)
         self._progress, self._drift = progress, drift
         if failure is not None:
-            obs = np.zeros(6, dtype=np.float32)
+            obs = np.zeros(len(self._obs_names), dtype=np.float32)
             self._needs_reset = True
             return obs, float(reward), True, False, self._info(reason="plant failure",
                                                                failure=failure)
         obs = self._observe()
-        roll, pitch, yaw = (float(v) for v in obs[:3])
+        roll, pitch, yaw = (self.master.get(f"{cfg.plant}.body.{n}") for n in _ANGLES)
         reason = None
         if abs(roll) > cfg.max_roll:
             reason = "roll"

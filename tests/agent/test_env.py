@@ -157,3 +157,45 @@ def test_start_jitter_gives_seeded_distinct_starts():
     env.reset(seed=1)
     *_, info = env.step(np.zeros(8))
     assert info["time"] == pytest.approx(0.1)  # episode time counts from the jittered start
+
+
+def test_observing_the_lateral_offset_counts_from_the_episode_start():
+    env = make_env(observe=("yaw", "y"), start_jitter=0.2, lateral_speed=0.02)
+    assert env.observation_names == ("yaw", "y") and env.observation_space.shape == (2,)
+    assert env.observation_space.high[0] == pytest.approx(math.pi)  # angles bounded by pi
+    obs, info = env.reset(seed=2)
+    assert info["y"] > 0 and obs[1] == 0.0  # the jitter moved the robot; y counts from here
+    obs, *_ = env.step(np.zeros(8))
+    assert obs[1] == pytest.approx(0.02 * 0.1, rel=1e-5)  # 0.1 s at 0.02 m/s
+    check_env(env, skip_render_check=True)
+
+
+def test_unknown_or_repeated_observations_are_refused():
+    for observe in ((), ("yaw", "x"), ("yaw", "yaw")):
+        with pytest.raises(Exception, match="EnvConfig.observe must be distinct names from"):
+            EnvConfig(observe=observe)
+
+
+@pytest.mark.parametrize("task, fragments", [
+    ({"agent_period": 0.5, "observe": ["roll", "y"], "xc_range": [-0.05, 0.05]}, None),
+    ({"agent_perod": 0.5}, ["task.agent_perod", "unknown key", "agent_period"]),
+    ({"agent_period": "fast"}, ["task.agent_period", "got 'fast', expected a number"]),
+    ({"time_limit": True}, ["task.time_limit", "expected a number"]),
+    ({"observe": "y"}, ["task.observe", "expected an array of names from", "vy"]),
+    ({"observe": ["y", "z"]}, ["task", "EnvConfig.observe must be distinct names"]),
+    ({"xc_range": [0.1]}, ["task.xc_range", "an array [low, high] of two numbers"]),
+    ({"agent_period": -1.0}, ["task", "EnvConfig.agent_period must be a number > 0"]),
+    ({"ramp_angle_deg": 5.0}, ["task.ramp_angle_deg", "unknown key"]),
+])
+def test_task_table_sets_the_config_or_names_its_mistake(task, fragments):
+    if fragments is None:
+        cfg = EnvConfig.from_task(task, "s.toml", EnvConfig(time_limit=7.0))
+        assert (cfg.agent_period, cfg.observe, cfg.xc_range, cfg.time_limit) == (
+            0.5, ("roll", "y"), (-0.05, 0.05), 7.0)
+        return
+    with pytest.raises(Exception) as info:
+        EnvConfig.from_task(task, "s.toml")
+    msg = str(info.value)
+    assert "\n" not in msg and msg.startswith("s.toml")
+    for fragment in fragments:
+        assert fragment in msg, msg
