@@ -362,6 +362,8 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
     torch.set_num_threads(1)
     env = env_fn()
     obs_dim, act_dim = env_dims(env)
+    names = getattr(env, "observation_names", None)  # recorded with every exported actor
+    seen = {} if names is None else {"observation": list(names)}
     agent = DDPG(obs_dim, act_dim, config.ddpg)
     loop = _Loop()
     if payload is None:
@@ -421,7 +423,7 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
             if reward > loop.best_eval_reward:
                 loop.best_eval_reward = reward
                 export_policy(pending_actors[res.step], out / BEST_ACTOR_NAME,
-                              {"step": res.step, "eval_reward": reward})
+                              {"step": res.step, "eval_reward": reward, **seen})
             pending_actors.pop(res.step, None)
             bar.update(loop.step, force=True, eval=reward)
 
@@ -453,11 +455,11 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
                 pending_actors[loop.step] = _actor_copy(agent)
                 if config.keep_actors:
                     export_policy(agent.actor, out / SNAPSHOT_ACTOR_NAME.format(step=loop.step),
-                                  {"step": loop.step})
+                                  {"step": loop.step, **seen})
                 evaluator.submit(loop.step, actor_weights(agent.actor))
                 loop.obs = np.asarray(obs, dtype=np.float64).tolist()
                 loop.wall_s = wall_before + time.perf_counter() - t_start
-                _checkpoint(ckpt_path, agent, loop, config, env, out)
+                _checkpoint(ckpt_path, agent, loop, config, env, out, seen)
             on_evaluations(evaluator.poll())
             bar.update(loop.step)
         on_evaluations(evaluator.drain())
@@ -509,7 +511,7 @@ def _restore_env(payload: dict[str, Any], env: gym.Env, loop: _Loop, agent: DDPG
 
 
 def _checkpoint(path: Path, agent: DDPG, loop: _Loop, config: TrainConfig, env: gym.Env,
-                out: Path) -> None:
+                out: Path, metadata: dict[str, Any]) -> None:
     env_blob = _env_blob(env) if config.save_env_state else None
     payload = {
         "kind": "ddpg-training",
@@ -522,7 +524,7 @@ def _checkpoint(path: Path, agent: DDPG, loop: _Loop, config: TrainConfig, env: 
     }
     save_checkpoint(path, payload)
     export_policy(agent.actor, out / LATEST_ACTOR_NAME,
-                  {"step": loop.step, "best_eval_reward": loop.best_eval_reward})
+                  {"step": loop.step, "best_eval_reward": loop.best_eval_reward, **metadata})
 
 
 def evaluate_policy_file(policy_path: str | os.PathLike, env_fn: EnvFactory, episodes: int = 10,

@@ -21,6 +21,7 @@ import json
 import multiprocessing as mp
 import re
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -41,7 +42,8 @@ def _add_select_arguments(parser: argparse.ArgumentParser) -> None:
                         help="seed of the first episode (default 100, apart from the 0-9 "
                              "that results are reported on)")
     parser.add_argument("--time-limit", type=float, default=None,
-                        help="episode time limit, s (default 30)")
+                        help="episode time limit, s (default: the scenario's [task] "
+                             "time_limit, else 30)")
     parser.add_argument("--start-jitter", type=float, default=0.21, metavar="S",
                         help="seeded random start, 0..S s of neutral trotting (default 0.21)")
     parser.add_argument("--drift-limit", type=float, default=0.05, metavar="M",
@@ -100,7 +102,7 @@ def _cached(folder: Path, settings: dict[str, Any]) -> dict[str, Any] | None:
 
 def select_command(args: argparse.Namespace) -> int:
     """Evaluate the run's kept actors, print and write their ranking."""
-    from .training import check_evaluation_options, scenario_env
+    from .training import check_evaluation_options, check_policy_fits, scenario_env
 
     run = Path(args.run)
     if not run.is_dir():
@@ -113,9 +115,14 @@ def select_command(args: argparse.Namespace) -> int:
         raise CliError(f"{run} holds no kept actors (actor_step_*.pt) from step "
                        f"{args.from_step} on: train with --keep-actors")
     scenario, env_fn = scenario_env(Path(args.scenario), args.time_limit, args.start_jitter)
+    for _, path in actors:
+        check_policy_fits(str(path), env_fn.config)
     seeds = list(range(args.seed, args.seed + args.episodes))
     settings = {"scenario": str(Path(args.scenario).resolve()), "seeds": seeds,
                 "time_limit": env_fn.config.time_limit, "start_jitter": args.start_jitter}
+    # the task as run (agent period, observation, weights, ...): an edited [task] table
+    # must not reuse evaluations made under the old one; JSON types, as the cache holds
+    settings["task"] = json.loads(json.dumps(asdict(env_fn.config)))
     reports: dict[int, dict[str, Any]] = {}
     todo = []
     for step, path in actors:

@@ -26,11 +26,12 @@ TRAIN_OUT = "runs"
 
 
 def scenario_env(path: Path, time_limit: float | None,
-                 start_jitter: float = 0.0) -> tuple[Any, Any]:
+                 start_jitter: float | None = None) -> tuple[Any, Any]:
     """The scenario of ``path`` and a picklable factory of its task's env.
 
-    The env's ramp angle is read from the scenario; ``time_limit`` (s, None: the env's
-    default) and ``start_jitter`` (s) set the episodes.
+    The task's settings are the scenario's ``[task]`` table over :class:`EnvConfig`'s
+    defaults; the ramp angle is read from the plant's options; ``time_limit`` (s) and
+    ``start_jitter`` (s) override the task's when given (None: keep them).
     """
     from agent.env import EnvConfig, ScenarioEnvFactory
     from cosim.scenario import read_scenario
@@ -38,12 +39,13 @@ def scenario_env(path: Path, time_limit: float | None,
     from .results import ramp_angle_rad
 
     scenario = read_scenario(path)
-    cfg = EnvConfig()
+    cfg = EnvConfig.from_task(scenario.task, path)
     angle = ramp_angle_rad(scenario, cfg.plant)
     cfg = replace(cfg, ramp_angle_deg=0.0 if angle is None else math.degrees(angle))
     if time_limit is not None:
         cfg = replace(cfg, time_limit=time_limit)
-    cfg = replace(cfg, start_jitter=start_jitter)
+    if start_jitter is not None:
+        cfg = replace(cfg, start_jitter=start_jitter)
     return scenario, ScenarioEnvFactory(str(path.resolve()), cfg)
 
 
@@ -61,12 +63,14 @@ def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
                         help="agent steps between evaluations (default 500)")
     parser.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
     parser.add_argument("--time-limit", type=float, default=None,
-                        help="episode time limit, s (default 30)")
+                        help="episode time limit, s (default: the scenario's [task] "
+                             "time_limit, else 30)")
     parser.add_argument("--serial", action="store_true",
                         help="evaluate in the training process instead of a second one")
-    parser.add_argument("--start-jitter", type=float, default=0.0, metavar="S",
+    parser.add_argument("--start-jitter", type=float, default=None, metavar="S",
                         help="seeded random start of training episodes, 0..S s of neutral "
-                             "trotting (default 0: every episode from the same state)")
+                             "trotting (default: the scenario's [task] start_jitter, else 0: "
+                             "every episode from the same state)")
     parser.add_argument("--init-policy", metavar="POLICY", default=None,
                         help="start the actor from this policy file (refine a trained one)")
     parser.add_argument("--actor-delay", type=int, default=0, metavar="N",
@@ -84,7 +88,7 @@ def train_command(args: argparse.Namespace) -> int:
     from agent.train import TrainConfig, train
 
     path = Path(args.scenario)
-    if not args.start_jitter >= 0:
+    if args.start_jitter is not None and not args.start_jitter >= 0:
         raise CliError(f"--start-jitter must be >= 0 s, got {args.start_jitter}")
     if args.actor_delay < 0:
         raise CliError(f"--actor-delay must be >= 0 gradient steps, got {args.actor_delay}")
@@ -131,7 +135,8 @@ def _add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--episodes", type=int, default=10, help="episodes (default 10)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode")
     parser.add_argument("--time-limit", type=float, default=None,
-                        help="episode time limit, s (default 30)")
+                        help="episode time limit, s (default: the scenario's [task] "
+                             "time_limit, else 30)")
     parser.add_argument("--start-jitter", type=float, default=0.21, metavar="S",
                         help="seeded random start, 0..S s of neutral trotting before each "
                              "episode (default 0.21 s, one gait cycle; 0: identical starts)")
@@ -168,7 +173,7 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int, seed: i
 
     check_evaluation_options(episodes, start_jitter, workers)
     scenario, env_fn = scenario_env(scenario_path, time_limit, start_jitter)
-    _, label = _policy(policy_name)  # refuses a bad policy file before any work
+    _, label = check_policy_fits(policy_name, env_fn.config)  # before any work
     folder = make_run_folder(out, f"evaluate-{scenario.name}")
     seeds = list(range(seed, seed + episodes))
     workers = min(workers, episodes)
@@ -209,6 +214,25 @@ def evaluate_seeds(env_fn: Any, policy_name: str, seeds: list[int],
         return evaluate(env, policy, seeds, folder)
     finally:
         env.close()
+
+
+def check_policy_fits(policy_name: str, config: Any) -> tuple[Any, str]:
+    """Load a policy (or the baseline) and refuse it unless it fits the task's observation.
+
+    Returns (policy, label). A policy file records what it observes (``observation`` in
+    its metadata, since the observation became configurable); older files are checked
+    by their observation length only, and the baseline observes nothing.
+    """
+    policy, label = _policy(policy_name)
+    if policy_name == "baseline":
+        return policy, label
+    want = tuple(config.observe)
+    have = policy.metadata.get("observation")
+    if policy.obs_dim != len(want) or (have is not None and tuple(have) != want):
+        what = ", ".join(have) if have is not None else f"{policy.obs_dim} values"
+        raise CliError(f"policy {policy_name} observes {what}; this task observes "
+                       f"{', '.join(want)} (set [task] observe in the scenario to match)")
+    return policy, label
 
 
 def _policy(name: str):

@@ -137,3 +137,33 @@ def test_evaluate_in_two_processes_gives_the_serial_report(tmp_path, capsys):
             e.pop("wall_time")
     assert reports["1"] == reports["2"]
     assert main(["evaluate", "baseline", TASK, "--workers", "0"]) == 2
+
+
+LATERAL = str(ROOT / "scenarios" / "ramp_down_10_minimal_lateral.toml")
+"""A shipped task whose [task] table observes the lateral offset and acts every 0.5 s."""
+
+
+def test_the_scenario_task_table_reaches_training_and_evaluation(tmp_path, capsys):
+    from agent.checkpoint import load_policy
+
+    out = tmp_path / "train"
+    assert main(["train", LATERAL, "--steps", "2", "--eval-interval", "2", "--serial",
+                 "--time-limit", "1", "--out", str(out)]) == 0
+    config = json.loads((out / "config.json").read_text())
+    policy = load_policy(out / "actor_latest.pt")
+    assert policy.obs_dim == 8 and policy.metadata["observation"][-2:] == ["y", "vy"]
+    assert main(["evaluate", str(out / "actor_latest.pt"), LATERAL, "--episodes", "1",
+                 "--out", str(tmp_path)]) == 0
+    report = json.loads((last_line(capsys) / "evaluation.json").read_text())
+    ep = report["episode"][0]
+    assert report["time_limit"] == 60.0          # the task's, not EnvConfig's 30 s
+    assert ep["sim_time"] * 2 == pytest.approx(round(ep["sim_time"] * 2))  # 0.5 s steps
+    assert config["total_steps"] == 2
+
+
+def test_a_policy_that_observes_other_things_is_a_one_line_error(tmp_path, capsys):
+    shipped = str(ROOT / "policies" / "ramp_down_10.pt")  # the paper's six observations
+    assert main(["evaluate", shipped, LATERAL, "--episodes", "1", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "observes 6 values; this task observes roll" in err[0]
+    assert "[task] observe" in err[0]
