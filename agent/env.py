@@ -57,6 +57,10 @@ class EnvConfig:
         Termination limit on the lateral offset |y - y0|, m.
     w_forward, w_drift : float
         Reward weights of paper eq. 2.
+    fall_penalty : float
+        Subtracted from the reward of a step that ends the episode short of the goal (a
+        fall, a limit, a plant failure), >= 0. 0 (default) is the paper's reward, in
+        which such an end only costs the progress it forgoes.
     xc_range, yc_range : tuple of float
         Ellipse-centre ranges (m) that actions -1 .. 1 map to, linearly.
     start_jitter : float
@@ -81,6 +85,7 @@ class EnvConfig:
     max_lateral: float = 0.2
     w_forward: float = 1.0
     w_drift: float = 2.0
+    fall_penalty: float = 0.0
     xc_range: tuple[float, float] = (-0.1, 0.1)
     yc_range: tuple[float, float] = (-0.55, -0.50)
     start_jitter: float = 0.0
@@ -95,6 +100,10 @@ class EnvConfig:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ConfigurationError(f"EnvConfig.{name} must be a number > 0, got {value!r}")
+        if not (math.isfinite(self.fall_penalty) and self.fall_penalty >= 0):
+            raise ConfigurationError(
+                f"EnvConfig.fall_penalty must be a number >= 0, got {self.fall_penalty!r}"
+            )
         if not (math.isfinite(self.start_jitter) and self.start_jitter >= 0):
             raise ConfigurationError(
                 f"EnvConfig.start_jitter must be a number >= 0 s, got {self.start_jitter!r}"
@@ -159,7 +168,8 @@ class EnvConfig:
 #: The :class:`EnvConfig` fields a scenario's ``[task]`` table may set (the ramp angle
 #: comes from the plant, the component names from the scenario itself).
 TASK_KEYS = ("agent_period", "time_limit", "goal_distance", "max_roll", "max_pitch", "max_yaw",
-             "max_lateral", "w_forward", "w_drift", "xc_range", "yc_range", "start_jitter",
+             "max_lateral", "w_forward", "w_drift", "fall_penalty", "xc_range", "yc_range",
+             "start_jitter",
              "observe")
 
 
@@ -191,7 +201,9 @@ class LaelapsEnv(gym.Env):
     float32, as the paper; ``config.observe`` may add the lateral offset ``y`` (m) and
     velocity ``vy`` (m/s). Action: 8 values in [-1, 1], ``xc1..xc4, yc1..yc4`` for toes
     RH, RF, LF, LH.
-    Reward per agent step: ``w_f * d(|x - x0| / cos(ramp)) - w_d * d|y - y0|`` (paper eq. 2).
+    Reward per agent step: ``w_f * d(|x - x0| / cos(ramp)) - w_d * d|y - y0|`` (paper eq. 2),
+    less ``config.fall_penalty`` (0 by default) on a step that ends the episode short of
+    the goal.
     ``terminated`` on a fall, a drift, a plant failure or reaching the goal;
     ``truncated`` at the time limit.
     """
@@ -334,6 +346,7 @@ class LaelapsEnv(gym.Env):
         if failure is not None:
             obs = np.zeros(len(self._obs_names), dtype=np.float32)
             self._needs_reset = True
+            reward -= cfg.fall_penalty
             return obs, float(reward), True, False, self._info(reason="plant failure",
                                                                failure=failure)
         obs = self._observe()
@@ -350,6 +363,8 @@ class LaelapsEnv(gym.Env):
         elif progress >= cfg.goal_distance:
             reason = "goal"
         terminated = reason is not None
+        if terminated and reason != "goal":
+            reward -= cfg.fall_penalty
         elapsed = m.time - self._episode_start
         truncated = not terminated and elapsed >= cfg.time_limit - 0.5 * m.step_size
         self._needs_reset = terminated or truncated

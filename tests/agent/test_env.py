@@ -199,3 +199,25 @@ def test_task_table_sets_the_config_or_names_its_mistake(task, fragments):
     assert "\n" not in msg and msg.startswith("s.toml")
     for fragment in fragments:
         assert fragment in msg, msg
+
+
+def test_fall_penalty_is_charged_on_a_fall_or_failure_and_never_at_the_goal():
+    def last_reward(env, action):
+        env.reset(seed=0)
+        while True:
+            _, reward, term, trunc, info = env.step(action)
+            if term or trunc:
+                return reward, info["reason"]
+
+    turn = np.array([0, 0, 1, 1, 0, 0, 0, 0], dtype=np.float32)
+    for kw, action, reason in [(dict(yaw_gain=5.0), turn, "yaw"),
+                               (dict(fail_at=0.25), np.zeros(8), "plant failure"),
+                               (dict(speed=40.0), np.zeros(8), "goal"),
+                               (dict(), np.zeros(8), "time limit")]:
+        plain, why = last_reward(make_env(lateral_speed=0.0, **kw), action)
+        charged, _ = last_reward(make_env(lateral_speed=0.0, fall_penalty=0.7, **kw), action)
+        assert why == reason
+        assert charged == pytest.approx(plain - (0.7 if reason in ("yaw", "plant failure")
+                                                 else 0.0))
+    with pytest.raises(Exception, match="fall_penalty must be a number >= 0"):
+        EnvConfig(fall_penalty=-1.0)
