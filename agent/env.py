@@ -169,8 +169,7 @@ class EnvConfig:
 #: comes from the plant, the component names from the scenario itself).
 TASK_KEYS = ("agent_period", "time_limit", "goal_distance", "max_roll", "max_pitch", "max_yaw",
              "max_lateral", "w_forward", "w_drift", "fall_penalty", "xc_range", "yc_range",
-             "start_jitter",
-             "observe")
+             "start_jitter", "observe")
 
 
 def _is_kind(value: object, kind: type) -> bool:
@@ -240,12 +239,13 @@ class LaelapsEnv(gym.Env):
         self._obs_names = [f"{cfg.plant}.body.{n}" for n in cfg.observe]
         self._obs_angles = np.array([n in _ANGLES for n in cfg.observe])
         self._obs_y = np.array([n == "y" for n in cfg.observe])
+        self._angle_names = [f"{cfg.plant}.body.{n}" for n in _ANGLES]  # for the limits
         self._extra_info = [(n, f"{cfg.plant}.{n}") for n in cfg.extra_info
                             if m.variables(f"{cfg.plant}.{n}")]  # resolved once, not per step
         self._action_names = [f"{cfg.controller}.{leg}.toe.xc" for leg in TOE_ORDER] + [
             f"{cfg.controller}.{leg}.toe.yc" for leg in TOE_ORDER
         ]
-        for name in [*self._obs_names, *self._action_names,
+        for name in [*self._obs_names, *self._action_names, *self._angle_names,
                      f"{cfg.plant}.body.x", f"{cfg.plant}.body.y"]:
             m.variable(name)
         lo = np.array([cfg.xc_range[0]] * 4 + [cfg.yc_range[0]] * 4)
@@ -350,7 +350,7 @@ class LaelapsEnv(gym.Env):
             return obs, float(reward), True, False, self._info(reason="plant failure",
                                                                failure=failure)
         obs = self._observe()
-        roll, pitch, yaw = (self.master.get(f"{cfg.plant}.body.{n}") for n in _ANGLES)
+        roll, pitch, yaw = (m.get(n) for n in self._angle_names)
         reason = None
         if abs(roll) > cfg.max_roll:
             reason = "roll"
