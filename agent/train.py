@@ -53,6 +53,7 @@ from .checkpoint import (
 from .ddpg import DDPG, DDPGConfig
 from .logging import ProgressBar, RunLogger
 from .parallel import EvalResult, EvalWorker, SerialEvaluator, actor_weights, run_episodes
+from .warmstart import start_from_checkpoint, start_from_policy
 
 CHECKPOINT_NAME = "checkpoint.pt"
 BEST_ACTOR_NAME = "actor_best.pt"
@@ -96,7 +97,15 @@ class TrainConfig:
     init_policy : str or None
         Policy file (``laelaps evaluate``'s format) whose weights the actor and its
         target start from, instead of a random initialisation: training that refines a
-        trained actor (pair it with ``ddpg.actor_delay``). Sizes must match.
+        trained actor (pair it with ``ddpg.actor_delay``). Hidden and action sizes must
+        match; a policy that observes fewer values than the env (by name) gets
+        zero-weight inputs for the others (:mod:`agent.warmstart`).
+    init_checkpoint : str or None
+        Training checkpoint (or a run folder holding one) whose actor, critic and targets
+        the networks start from; the replay buffer, optimisers, noise and counters start
+        fresh. For a task that differs from the checkpoint's (another reward, more
+        observed values, which get zero-weight inputs as with ``init_policy``). At most
+        one of ``init_policy`` and ``init_checkpoint``.
     ddpg : DDPGConfig
         The algorithm's settings (the paper's defaults).
     """
@@ -111,6 +120,7 @@ class TrainConfig:
     save_env_state: bool = True
     keep_actors: bool = False
     init_policy: str | None = None
+    init_checkpoint: str | None = None
     ddpg: DDPGConfig = field(default_factory=DDPGConfig)
 
     def __post_init__(self) -> None:
@@ -121,6 +131,9 @@ class TrainConfig:
                 raise ConfigurationError(
                     f"TrainConfig.{name} must be >= 1, got {getattr(self, name)}"
                 )
+        if self.init_policy is not None and self.init_checkpoint is not None:
+            raise ConfigurationError(
+                "TrainConfig: give init_policy or init_checkpoint, not both")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-type dictionary, for JSON and checkpoints."""
@@ -141,7 +154,8 @@ class TrainConfig:
 #: Settings that may differ between a run and its resumption (``ddpg.ou_sigma``: less
 #: exploration for the rest of a run; the noise process keeps its state).
 RESUMABLE_CHANGES = frozenset({"total_steps", "parallel_eval", "progress", "tensorboard",
-                               "save_env_state", "keep_actors", "ddpg.ou_sigma"})
+                               "save_env_state", "keep_actors", "ddpg.ou_sigma",
+                               "init_policy", "init_checkpoint"})  # unused on resume
 
 
 @dataclass
@@ -368,7 +382,9 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
     loop = _Loop()
     if payload is None:
         if config.init_policy is not None:
-            _start_from_policy(agent, Path(config.init_policy))
+            start_from_policy(agent, Path(config.init_policy), names)
+        elif config.init_checkpoint is not None:
+            start_from_checkpoint(agent, Path(config.init_checkpoint), names)
         obs, _ = env.reset(seed=config.ddpg.seed)
         agent.begin_episode()
     else:
@@ -473,21 +489,6 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
                        wall, steps / max(wall, 1e-9), out, agent, finished)
 
 
-def _start_from_policy(agent: DDPG, path: Path) -> None:
-    """Load a policy file's actor weights into the agent's actor and actor target."""
-    policy = load_policy(path)
-    want = (agent.obs_dim, agent.act_dim, tuple(agent.config.hidden))
-    have = (policy.obs_dim, policy.act_dim, tuple(policy.hidden))
-    if have != want:
-        raise CheckpointError(
-            f"init policy {path} has obs_dim {have[0]}, act_dim {have[1]}, hidden "
-            f"{list(have[2])}; this run needs obs_dim {want[0]}, act_dim {want[1]}, hidden "
-            f"{list(want[2])}")
-    state = policy.actor.state_dict()
-    agent.actor.load_state_dict(state)
-    agent.actor_target.load_state_dict(state)
-
-
 def _actor_copy(agent: DDPG) -> Any:
     return copy.deepcopy(agent.actor)
 
@@ -521,6 +522,7 @@ def _checkpoint(path: Path, agent: DDPG, loop: _Loop, config: TrainConfig, env: 
         "rng": _rng_states(),
         "env": env_blob,
         "env_rng": _env_rng_state(env),
+        **metadata,  # what the networks observe, for runs that start from this one
     }
     save_checkpoint(path, payload)
     export_policy(agent.actor, out / LATEST_ACTOR_NAME,

@@ -73,6 +73,10 @@ def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
                              "every episode from the same state)")
     parser.add_argument("--init-policy", metavar="POLICY", default=None,
                         help="start the actor from this policy file (refine a trained one)")
+    parser.add_argument("--init-checkpoint", metavar="RUN", default=None,
+                        help="start actor, critic and targets from this run folder's (or "
+                             "checkpoint file's) networks, with a fresh replay buffer: for a "
+                             "changed task; values the run did not observe get zero weights")
     parser.add_argument("--actor-delay", type=int, default=0, metavar="N",
                         help="critic-only gradient steps before the actor learns (default 0)")
     parser.add_argument("--noise-sigma", type=float, default=None, metavar="SIGMA",
@@ -96,6 +100,13 @@ def train_command(args: argparse.Namespace) -> int:
         raise CliError(f"--noise-sigma must be >= 0, got {args.noise_sigma}")
     if args.init_policy is not None and not Path(args.init_policy).is_file():
         raise CliError(f"--init-policy: no policy file {args.init_policy}")
+    if args.init_checkpoint is not None:
+        if args.init_policy is not None:
+            raise CliError("give --init-policy or --init-checkpoint, not both")
+        source = Path(args.init_checkpoint)
+        if not (source.is_file() or (source / "checkpoint.pt").is_file()):
+            raise CliError(f"--init-checkpoint: no checkpoint file or run folder with one at "
+                           f"{source}")
     scenario, env_fn = scenario_env(path, args.time_limit, args.start_jitter)
     out = Path(args.out) if args.out else Path(TRAIN_OUT) / f"train-{scenario.name}"
     base = TrainConfig()
@@ -106,6 +117,7 @@ def train_command(args: argparse.Namespace) -> int:
     config = replace(base, keep_actors=args.keep_actors, total_steps=args.steps or base.total_steps,
                      eval_interval=args.eval_interval or base.eval_interval,
                      parallel_eval=not args.serial, init_policy=args.init_policy,
+                     init_checkpoint=args.init_checkpoint,
                      ddpg=replace(base.ddpg, seed=args.seed, actor_delay=args.actor_delay,
                                   ou_sigma=sigma))
     result = train(env_fn, config, out, resume=args.resume)

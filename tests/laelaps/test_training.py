@@ -117,6 +117,9 @@ def test_train_refines_the_shipped_policy(tmp_path, capsys):
     (["--init-policy", "no/such.pt"], "--init-policy: no policy file no/such.pt"),
     (["--actor-delay", "-1"], "--actor-delay must be >= 0"),
     (["--noise-sigma", "-0.1"], "--noise-sigma must be >= 0"),
+    (["--init-checkpoint", "no/such"], "--init-checkpoint: no checkpoint file or run folder"),
+    (["--init-checkpoint", "no/such", "--init-policy", str(ROOT / "policies" / "ramp_up_10.pt")],
+     "give --init-policy or --init-checkpoint, not both"),
 ])
 def test_bad_refine_options_are_one_line_errors(tmp_path, capsys, args, match):
     assert main(["train", TASK, "--out", str(tmp_path / "x"), *args]) == 2
