@@ -32,7 +32,7 @@ from . import kane
 from .kane import chain_row
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, LinkParameters, leg_forward_kinematics
 from .leg import LINK_TO_BASE, rot_z, tendon_energy
-from .options import check_options, contact_options
+from .options import robot_options
 from .quadruped import body_variables, leg_variables, local_variables
 from .terrain import Terrain, make_terrain
 
@@ -242,15 +242,11 @@ class MinimalPlant(Component):
                  name: str | None = None) -> None:
         self.params = params or LaelapsParameters()
         (self.friction, self.contact_stiffness, self.contact_damping,
-         self.friction_zone) = contact_options(self.params.contact, friction,
-                                               contact_stiffness, contact_damping,
-                                               friction_zone)
-        check_options({"friction": self.friction, "contact_damping": self.contact_damping,
-                       "spring_damping": spring_damping, "spring_preload": spring_preload,
-                       "start_height": start_height},
-                      {"contact_stiffness": self.contact_stiffness,
-                       "friction_zone": self.friction_zone, "internal_step": internal_step,
-                       "stop_stiffness": stop_stiffness, "gravity": gravity})
+         self.friction_zone) = robot_options(
+            self.params.contact, friction, contact_stiffness, contact_damping, friction_zone,
+            spring_damping=spring_damping, spring_preload=spring_preload,
+            stop_stiffness=stop_stiffness, start_height=start_height, gravity=gravity,
+            internal_step=internal_step)
         self.reduced = bool(reduced)
         self.spring_damping = float(spring_damping)
         self.spring_preload = float(spring_preload)

@@ -29,3 +29,24 @@ def check_options(nonnegative: dict[str, float], positive: dict[str, float]) -> 
     for label, value in positive.items():
         if not (math.isfinite(value) and value > 0.0):
             raise ConfigurationError(f"{label} must be a finite number > 0, got {value}")
+
+
+def robot_options(contact: ContactParameters, friction: float | None, stiffness: float | None,
+                  damping: float | None, zone: float | None, *, spring_damping: float,
+                  spring_preload: float, stop_stiffness: float, start_height: float,
+                  gravity: float, **positive: float) -> tuple[float, float, float, float]:
+    """The contact options of a whole-robot plant (:func:`contact_options`), after checking
+    them and the options every such plant shares; ``positive`` adds plant-specific values
+    that must be above zero (for example ``internal_step``, s).
+
+    Spring damping (N.s/m), preload (N) and start height (m) must be >= 0; the stop
+    stiffness (N.m/rad) and gravity (m/s^2) > 0. Raises a one-line ConfigurationError.
+    """
+    values = contact_options(contact, friction, stiffness, damping, zone)
+    friction, stiffness, damping, zone = values
+    check_options({"friction": friction, "contact_damping": damping,
+                   "spring_damping": spring_damping, "spring_preload": spring_preload,
+                   "start_height": start_height},
+                  {"contact_stiffness": stiffness, "friction_zone": zone,
+                   "stop_stiffness": stop_stiffness, "gravity": gravity, **positive})
+    return values

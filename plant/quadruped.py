@@ -17,7 +17,7 @@ from .actuator import applied_torque
 from .engine import IncrementalSolver, SolverOptions, StepError
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, leg_forward_kinematics
 from .leg import LegHandles, LegOptions, build_leg, rot_link, tendon_energy
-from .options import check_options, contact_options
+from .options import robot_options
 from .readout import BodyFrames
 from .terrain import Terrain, make_terrain
 
@@ -122,15 +122,10 @@ class ExudynLegged(Component):
                 f"contact_model must be 'pairs' or 'general', got {contact_model!r}")
         self.contact_model = contact_model
         (self.friction, self.contact_stiffness, self.contact_damping,
-         self.friction_zone) = contact_options(self.params.contact, friction,
-                                               contact_stiffness, contact_damping,
-                                               friction_zone)
-        check_options({"friction": self.friction, "contact_damping": self.contact_damping,
-                       "spring_damping": spring_damping, "spring_preload": spring_preload,
-                       "start_height": start_height},
-                      {"contact_stiffness": self.contact_stiffness,
-                       "friction_zone": self.friction_zone, "stop_stiffness": stop_stiffness,
-                       "gravity": gravity})
+         self.friction_zone) = robot_options(
+            self.params.contact, friction, contact_stiffness, contact_damping, friction_zone,
+            spring_damping=spring_damping, spring_preload=spring_preload,
+            stop_stiffness=stop_stiffness, start_height=start_height, gravity=gravity)
         self.terrain = terrain if isinstance(terrain, Terrain) else make_terrain(
             str(terrain), float(ramp_angle_deg), ramp_angles_deg, float(ramp_start))
         self.leg_options = LegOptions(reduced=bool(reduced), spring_damping=float(spring_damping),
