@@ -172,12 +172,18 @@ def test_a_policy_that_observes_other_things_is_a_one_line_error(tmp_path, capsy
     assert "[task] observe" in err[0]
 
 
-def test_the_shipped_lateral_actor_fits_the_lateral_scenarios(tmp_path, capsys):
-    shipped = str(ROOT / "policies" / "ramp_up_10_lateral.pt")
-    task = str(ROOT / "scenarios" / "ramp_up_10_minimal_lateral.toml")
-    assert main(["evaluate", shipped, task, "--episodes", "1", "--seed", "1", "--time-limit",
-                 "2", "--out", str(tmp_path)]) == 0  # seed 0 is its one reported failure
+@pytest.mark.parametrize("policy, scenario, seed, seconds, metres", [
+    ("ramp_up_10_lateral.pt", "ramp_up_10_minimal_lateral.toml", "1", "2", 0.2),  # seed 0 fails
+    # (the fixed-centre baseline leaves the yaw limit before 4 s on this start)
+    ("ramp_down_10_lateral.pt", "ramp_down_10_minimal_lateral_1s.toml", "0", "4", 0.5),
+])
+def test_the_shipped_lateral_actors_fit_the_lateral_scenarios(tmp_path, capsys, policy,
+                                                              scenario, seed, seconds, metres):
+    shipped = str(ROOT / "policies" / policy)
+    task = str(ROOT / "scenarios" / scenario)
+    assert main(["evaluate", shipped, task, "--episodes", "1", "--seed", seed, "--time-limit",
+                 seconds, "--out", str(tmp_path)]) == 0
     ep = json.loads((last_line(capsys) / "evaluation.json").read_text())["episode"][0]
-    assert ep["reason"] == "time limit" and ep["distance"] > 0.2  # it climbs, 2 s in
+    assert ep["reason"] == "time limit" and ep["distance"] > metres  # it walks
     assert main(["evaluate", shipped, TASK, "--episodes", "1", "--out", str(tmp_path)]) == 2
     assert "observes roll, pitch, yaw, wx, wy, wz, y, vy" in capsys.readouterr().err
