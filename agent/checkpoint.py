@@ -36,6 +36,8 @@ from cosim.files import write_atomic
 
 from .ddpg import Actor
 
+#: File name of a run folder's training checkpoint.
+CHECKPOINT_NAME = "checkpoint.pt"
 CHECKPOINT_MAGIC = b"LAELAPS-DDPG-CHECKPOINT\n"
 CHECKPOINT_VERSION = 1
 POLICY_FORMAT = "laelaps-ddpg-policy"

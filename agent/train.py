@@ -43,6 +43,7 @@ import torch
 from cosim.errors import ConfigurationError
 
 from .checkpoint import (
+    CHECKPOINT_NAME,
     CheckpointError,
     check_compatible,
     export_policy,
@@ -55,7 +56,6 @@ from .logging import ProgressBar, RunLogger
 from .parallel import EvalResult, EvalWorker, SerialEvaluator, actor_weights, run_episodes
 from .warmstart import start_from_checkpoint, start_from_policy
 
-CHECKPOINT_NAME = "checkpoint.pt"
 BEST_ACTOR_NAME = "actor_best.pt"
 LATEST_ACTOR_NAME = "actor_latest.pt"
 SNAPSHOT_ACTOR_NAME = "actor_step_{step:06d}.pt"

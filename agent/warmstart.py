@@ -25,12 +25,13 @@ from typing import Any
 
 import torch
 
-from .checkpoint import CheckpointError, load_checkpoint, load_policy
+from .checkpoint import CHECKPOINT_NAME, CheckpointError, load_checkpoint, load_policy
 from .ddpg import DDPG
 from .env import OBSERVED
 
 #: Name of the first layer's weight in each network's ``state_dict`` (the observation input).
 FIRST_LAYER = {"actor": "net.0.weight", "critic": "obs_layer.0.weight"}
+_NETWORKS = ("actor", "critic", "actor_target", "critic_target")
 
 
 def widen_inputs(state: Mapping[str, torch.Tensor], key: str, have: Sequence[str],
@@ -119,7 +120,7 @@ def start_from_checkpoint(agent: DDPG, path: Path, names: Sequence[str] | None) 
     """
     path = Path(path)
     if path.is_dir():
-        path = path / "checkpoint.pt"
+        path = path / CHECKPOINT_NAME
     payload = load_checkpoint(path)
     state = payload.get("agent") if payload.get("kind") == "ddpg-training" else None
     if not isinstance(state, Mapping) or not all(
@@ -137,9 +138,6 @@ def start_from_checkpoint(agent: DDPG, path: Path, names: Sequence[str] | None) 
             first = FIRST_LAYER[network.removesuffix("_target")]
             weights = widen_inputs(weights, first, have, names)
         getattr(agent, network).load_state_dict(weights)
-
-
-_NETWORKS = ("actor", "critic", "actor_target", "critic_target")
 
 
 def _check_sizes(agent: DDPG, path: Path, act_dim: int, hidden: tuple[int, ...],

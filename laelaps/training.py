@@ -89,7 +89,7 @@ def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
 
 def train_command(args: argparse.Namespace) -> int:
     """Train DDPG on the scenario's task; print the run folder last."""
-    from agent.train import TrainConfig, train
+    from agent.train import CHECKPOINT_NAME, TrainConfig, train
 
     path = Path(args.scenario)
     if args.start_jitter is not None and not args.start_jitter >= 0:
@@ -104,7 +104,7 @@ def train_command(args: argparse.Namespace) -> int:
         if args.init_policy is not None:
             raise CliError("give --init-policy or --init-checkpoint, not both")
         source = Path(args.init_checkpoint)
-        if not (source.is_file() or (source / "checkpoint.pt").is_file()):
+        if not (source.is_file() or (source / CHECKPOINT_NAME).is_file()):
             raise CliError(f"--init-checkpoint: no checkpoint file or run folder with one at "
                            f"{source}")
     scenario, env_fn = scenario_env(path, args.time_limit, args.start_jitter)
