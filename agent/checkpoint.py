@@ -120,14 +120,25 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
 def check_compatible(path: str | os.PathLike, payload: Mapping[str, Any], obs_dim: int,
                      act_dim: int, hidden: tuple[int, ...]) -> None:
     """Refuse a checkpoint made for other observation/action sizes or network sizes."""
-    have = (int(payload["obs_dim"]), int(payload["act_dim"]),
-            tuple(int(h) for h in payload["config"]["hidden"]))
-    want = (int(obs_dim), int(act_dim), tuple(int(h) for h in hidden))
-    if have != want:
+    check_sizes(f"checkpoint {path}", (int(payload["obs_dim"]), int(payload["act_dim"]),
+                                       tuple(payload["config"]["hidden"])),
+                obs_dim, act_dim, hidden)
+
+
+def check_sizes(source: str, have: tuple[int, int, tuple[int, ...]], obs_dim: int | None,
+                act_dim: int, hidden: tuple[int, ...]) -> None:
+    """Refuse, naming ``source``, networks of sizes ``have`` = (obs_dim, act_dim, hidden)
+    that are not those wanted; ``obs_dim=None`` leaves the observation size unchecked (a
+    source whose inputs are matched by name instead)."""
+    have = (int(have[0]), int(have[1]), tuple(int(h) for h in have[2]))
+    want = (None if obs_dim is None else int(obs_dim), int(act_dim),
+            tuple(int(h) for h in hidden))
+    if have[1:] != want[1:] or (want[0] is not None and have[0] != want[0]):
+        obs = want[0] is not None
         raise CheckpointError(
-            f"checkpoint {path} was made for obs_dim {have[0]}, act_dim {have[1]}, hidden "
-            f"{list(have[2])}; this run has obs_dim {want[0]}, act_dim {want[1]}, hidden "
-            f"{list(want[2])}"
+            f"{source} has {f'obs_dim {have[0]}, ' if obs else ''}act_dim {have[1]}, hidden "
+            f"{list(have[2])}; this run needs {f'obs_dim {want[0]}, ' if obs else ''}act_dim "
+            f"{want[1]}, hidden {list(want[2])}"
         )
 
 

@@ -25,7 +25,7 @@ from typing import Any
 
 import torch
 
-from .checkpoint import CHECKPOINT_NAME, CheckpointError, load_checkpoint, load_policy
+from .checkpoint import CHECKPOINT_NAME, CheckpointError, check_sizes, load_checkpoint, load_policy
 from .ddpg import DDPG
 from .env import OBSERVED
 
@@ -102,8 +102,8 @@ def start_from_policy(agent: DDPG, path: Path, names: Sequence[str] | None) -> N
     observation must then be the policy's, size for size).
     """
     policy = load_policy(path)
-    _check_sizes(agent, path, policy.act_dim, tuple(policy.hidden),
-                 policy.obs_dim if names is None else None)
+    check_sizes(f"init source {path}", (policy.obs_dim, policy.act_dim, tuple(policy.hidden)),
+                agent.obs_dim if names is None else None, agent.act_dim, agent.config.hidden)
     state = policy.actor.state_dict()
     if names is not None:
         have = source_observation(policy.metadata.get("observation"), policy.obs_dim, path)
@@ -126,10 +126,9 @@ def start_from_checkpoint(agent: DDPG, path: Path, names: Sequence[str] | None) 
     if not isinstance(state, Mapping) or not all(
             k in state for k in ("obs_dim", "act_dim", "config", *_NETWORKS)):
         raise CheckpointError(f"{path} is not a DDPG training checkpoint")
-    hidden = tuple(state["config"]["hidden"])
     obs_dim = int(state["obs_dim"])
-    _check_sizes(agent, path, int(state["act_dim"]), hidden,
-                 obs_dim if names is None else None)
+    check_sizes(f"init source {path}", (obs_dim, state["act_dim"], state["config"]["hidden"]),
+                agent.obs_dim if names is None else None, agent.act_dim, agent.config.hidden)
     have = None if names is None else source_observation(payload.get("observation"),
                                                          obs_dim, path)
     for network in _NETWORKS:
@@ -139,13 +138,3 @@ def start_from_checkpoint(agent: DDPG, path: Path, names: Sequence[str] | None) 
             weights = widen_inputs(weights, first, have, names)
         getattr(agent, network).load_state_dict(weights)
 
-
-def _check_sizes(agent: DDPG, path: Path, act_dim: int, hidden: tuple[int, ...],
-                 obs_dim: int | None) -> None:
-    want = (agent.act_dim, tuple(agent.config.hidden))
-    if (act_dim, hidden) != want or (obs_dim is not None and obs_dim != agent.obs_dim):
-        seen = "" if obs_dim is None else f"obs_dim {obs_dim}, "
-        need = "" if obs_dim is None else f"obs_dim {agent.obs_dim}, "
-        raise CheckpointError(
-            f"init source {path} has {seen}act_dim {act_dim}, hidden {list(hidden)}; this "
-            f"run needs {need}act_dim {want[0]}, hidden {list(want[1])}")
