@@ -57,6 +57,12 @@ class EnvConfig:
         Termination limit on the lateral offset |y - y0|, m.
     w_forward, w_drift : float
         Reward weights of paper eq. 2.
+    w_heading : float
+        Weight of a heading term, 1/rad, >= 0: ``w_heading * d|yaw|`` is subtracted from
+        each step's reward, as the drift term does for ``|y|``. Its sum over an episode
+        is ``w_heading * (|yaw_start| - |yaw_end|)``, so it only shapes: it rewards turning
+        back towards the slope's line and charges turning away. 0 (default) is the
+        paper's reward.
     fall_penalty : float
         Subtracted from the reward of a step that ends the episode short of the goal (a
         fall, a limit, a plant failure), >= 0. 0 (default) is the paper's reward, in
@@ -85,6 +91,7 @@ class EnvConfig:
     max_lateral: float = 0.2
     w_forward: float = 1.0
     w_drift: float = 2.0
+    w_heading: float = 0.0
     fall_penalty: float = 0.0
     xc_range: tuple[float, float] = (-0.1, 0.1)
     yc_range: tuple[float, float] = (-0.55, -0.50)
@@ -100,10 +107,10 @@ class EnvConfig:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ConfigurationError(f"EnvConfig.{name} must be a number > 0, got {value!r}")
-        if not (math.isfinite(self.fall_penalty) and self.fall_penalty >= 0):
-            raise ConfigurationError(
-                f"EnvConfig.fall_penalty must be a number >= 0, got {self.fall_penalty!r}"
-            )
+        for name in ("fall_penalty", "w_heading"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ConfigurationError(f"EnvConfig.{name} must be a number >= 0, got {value!r}")
         if not (math.isfinite(self.start_jitter) and self.start_jitter >= 0):
             raise ConfigurationError(
                 f"EnvConfig.start_jitter must be a number >= 0 s, got {self.start_jitter!r}"
@@ -168,8 +175,8 @@ class EnvConfig:
 #: The :class:`EnvConfig` fields a scenario's ``[task]`` table may set (the ramp angle
 #: comes from the plant, the component names from the scenario itself).
 TASK_KEYS = ("agent_period", "time_limit", "goal_distance", "max_roll", "max_pitch", "max_yaw",
-             "max_lateral", "w_forward", "w_drift", "fall_penalty", "xc_range", "yc_range",
-             "start_jitter", "observe")
+             "max_lateral", "w_forward", "w_drift", "w_heading", "fall_penalty", "xc_range",
+             "yc_range", "start_jitter", "observe")
 
 
 def _is_kind(value: object, kind: type) -> bool:
@@ -201,8 +208,8 @@ class LaelapsEnv(gym.Env):
     velocity ``vy`` (m/s). Action: 8 values in [-1, 1], ``xc1..xc4, yc1..yc4`` for toes
     RH, RF, LF, LH.
     Reward per agent step: ``w_f * d(|x - x0| / cos(ramp)) - w_d * d|y - y0|`` (paper eq. 2),
-    less ``config.fall_penalty`` (0 by default) on a step that ends the episode short of
-    the goal.
+    less ``config.w_heading * d|yaw|`` and, on a step that ends the episode short of the
+    goal, ``config.fall_penalty`` (both 0 by default).
     ``terminated`` on a fall, a drift, a plant failure or reaching the goal;
     ``truncated`` at the time limit.
     """
@@ -262,7 +269,7 @@ class LaelapsEnv(gym.Env):
         self._initial = m.snapshot()
         self._x0 = self._y0 = 0.0
         self._episode_start = m.time
-        self._progress = self._drift = 0.0
+        self._progress = self._drift = self._heading = 0.0
         self._needs_reset = True
 
     # ------------------------------------------------------------------ helpers
@@ -320,6 +327,7 @@ class LaelapsEnv(gym.Env):
         self._episode_start = m.time
         self._x0, self._y0 = self._position()
         self._progress, self._drift = 0.0, 0.0
+        self._heading = abs(m.get(self._angle_names[2]))
         self._needs_reset = False
         return self._observe(), self._info()
 
@@ -341,8 +349,10 @@ class LaelapsEnv(gym.Env):
         x, y = self._position()
         progress = abs(x - self._x0) / self._cos_ramp
         drift = abs(y - self._y0)
-        reward = cfg.w_forward * (progress - self._progress) - cfg.w_drift * (drift - self._drift)
-        self._progress, self._drift = progress, drift
+        heading = abs(m.get(self._angle_names[2]))
+        reward = (cfg.w_forward * (progress - self._progress) - cfg.w_drift * (drift - self._drift)
+                  - cfg.w_heading * (heading - self._heading))
+        self._progress, self._drift, self._heading = progress, drift, heading
         if failure is not None:
             obs = np.zeros(len(self._obs_names), dtype=np.float32)
             self._needs_reset = True

@@ -201,6 +201,29 @@ def test_task_table_sets_the_config_or_names_its_mistake(task, fragments):
         assert fragment in msg, msg
 
 
+def test_heading_term_charges_each_change_of_abs_yaw_and_sums_to_its_net_change():
+    turn_left = np.array([0, 0, 1, 1, 0, 0, 0, 0], dtype=np.float32)  # wz = +2 * gain * 0.1
+    turn_right = -turn_left
+    plain, shaped = make_env(lateral_speed=0.0), make_env(lateral_speed=0.0, w_heading=3.0)
+    for env in (plain, shaped):
+        env.reset(seed=0)
+    total = 0.0
+    yaw_before = 0.0
+    for action in (turn_left, turn_left, turn_right, turn_right, turn_right):
+        r0 = plain.step(action)[1]
+        obs, r1, term, _, _ = shaped.step(action)
+        yaw = float(obs[2])
+        assert not term
+        assert r1 - r0 == pytest.approx(-3.0 * (abs(yaw) - abs(yaw_before)), abs=1e-6)
+        total += r1 - r0
+        yaw_before = yaw
+    # left 0.04 rad, back to 0, then 0.02 rad the other way: net |yaw| change 0.02 rad
+    assert yaw_before == pytest.approx(-0.02, abs=1e-6)
+    assert total == pytest.approx(-3.0 * 0.02, abs=1e-6)
+    with pytest.raises(Exception, match="w_heading must be a number >= 0"):
+        EnvConfig(w_heading=-0.5)
+
+
 def test_fall_penalty_is_charged_on_a_fall_or_failure_and_never_at_the_goal():
     def last_reward(env, action):
         env.reset(seed=0)
