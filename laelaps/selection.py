@@ -8,6 +8,13 @@ the results are reported on) and ranks them: first by the episodes that reached 
 with a lateral drift within ``--drift-limit``, then by the episodes that reached the end,
 then by the mean distance along the slope.
 
+A count out of ten episodes is a rough measure: at a true success rate of 0.7 it spreads
+over about 5 to 9. So the table gives each actor's 95 % (Wilson) interval of the rate,
+and ``select`` tests whether the actors' counts differ more than chance alone would make
+them if all had the same rate (a chi-square test of homogeneity over the actors): a
+large p-value says the ranking cannot tell them apart, and that the top one's count is
+mostly luck; evaluate the leaders on more seeds before choosing.
+
 Each actor's evaluation goes to ``RUN/selection/actor_step_NNNNNN/evaluation.json``; an
 actor that already has one there (with the same seeds and settings) is not run again, so
 ``select`` can be repeated while the run goes on. The ranking is printed and written to
@@ -18,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import multiprocessing as mp
 import re
 from concurrent.futures import ProcessPoolExecutor
@@ -69,9 +77,64 @@ def score(report: dict[str, Any], drift_limit: float) -> dict[str, Any]:
     wins = [e for e in report["episode"] if e["success"]]
     on_target = [e for e in wins if e["drift"] is not None and abs(e["drift"]) <= drift_limit]
     drifts = [abs(e["drift"]) for e in wins if e["drift"] is not None]
+    low, high = wilson_interval(len(wins), report["episodes"])
     return {"successes": len(wins), "on_target": len(on_target), "episodes": report["episodes"],
-            "mean_distance": report["mean_distance"],
+            "success_interval": [low, high], "mean_distance": report["mean_distance"],
             "max_drift": max(drifts) if drifts else None}
+
+
+def wilson_interval(successes: int, episodes: int, z: float = 1.96) -> tuple[float, float]:
+    """Wilson score interval of a success rate (95 % for the default ``z``).
+
+    Parameters
+    ----------
+    successes, episodes : int
+        Episodes that reached the end, and episodes run (> 0).
+    z : float
+        Standard-normal quantile of the interval.
+
+    Returns
+    -------
+    (low, high) : tuple of float
+        Bounds of the rate, within [0, 1].
+    """
+    if episodes <= 0 or not 0 <= successes <= episodes:
+        raise ValueError(f"need 0 <= successes <= episodes and episodes > 0, got "
+                         f"{successes} of {episodes}")
+    p, n = successes / episodes, episodes
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def homogeneity(rows: list[dict[str, Any]]) -> dict[str, float] | None:
+    """Chi-square test that all actors share one success rate.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Ranking rows (``successes``, ``episodes``).
+
+    Returns
+    -------
+    dict or None
+        ``pooled_rate``, ``chi2``, ``dof`` and ``p_value`` (the chance of counts at
+        least this spread if every actor had the pooled rate); None for fewer than two
+        actors or a pooled rate of 0 or 1, where the test says nothing.
+    """
+    from scipy.stats import chi2
+
+    if len(rows) < 2:
+        return None
+    wins = sum(r["successes"] for r in rows)
+    total = sum(r["episodes"] for r in rows)
+    rate = wins / total
+    if rate in (0.0, 1.0):
+        return None
+    stat = sum((r["successes"] - r["episodes"] * rate) ** 2 / (r["episodes"] * rate * (1 - rate))
+               for r in rows)
+    dof = len(rows) - 1
+    return {"pooled_rate": rate, "chi2": stat, "dof": dof, "p_value": float(chi2.sf(stat, dof))}
 
 
 def rank_key(row: dict[str, Any]) -> tuple[int, int, float]:
@@ -145,15 +208,25 @@ def select_command(args: argparse.Namespace) -> int:
                 reports[step] = report
     rows = sorted(({"step": step, "actor": str(path), **score(reports[step], args.drift_limit)}
                    for step, path in actors), key=rank_key, reverse=True)
+    test = homogeneity(rows)
     write_atomic(run / SELECTION_FILE, json.dumps(
-        {**settings, "drift_limit": args.drift_limit, "ranking": rows}, indent=2) + "\n")
+        {**settings, "drift_limit": args.drift_limit, "ranking": rows, "homogeneity": test},
+        indent=2) + "\n")
     print(f"{scenario.name}: {len(rows)} actors, {args.episodes} episodes each (seeds "
           f"{seeds[0]}-{seeds[-1]}), best first")
-    print(f"{'step':>7} {'end':>5} {'drift ok':>8} {'mean dist':>9} {'max drift':>9}")
+    print(f"{'step':>7} {'end':>5} {'rate 95% interval':>17} {'drift ok':>8} {'mean dist':>9} "
+          f"{'max drift':>9}")
     for r in rows:
         drift = "-" if r["max_drift"] is None else f"{r['max_drift']:.3f}"
-        print(f"{r['step']:>7} {r['successes']:>5} {r['on_target']:>8} "
-              f"{r['mean_distance']:>9.3f} {drift:>9}")
+        low, high = r["success_interval"]
+        print(f"{r['step']:>7} {r['successes']:>5} {f'{low:.2f}-{high:.2f}':>17} "
+              f"{r['on_target']:>8} {r['mean_distance']:>9.3f} {drift:>9}")
+    if test is not None:
+        verdict = ("the counts differ no more than chance would make them: the ranking "
+                   "cannot tell these actors apart" if test["p_value"] >= 0.05 else
+                   "the counts differ more than chance alone would make them")
+        print(f"pooled rate {test['pooled_rate']:.2f}; chi-square test of one rate for all: "
+              f"p = {test['p_value']:.2f} ({verdict})")
     print((run / SELECTION_FILE).resolve())
     return 0
 
