@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import multiprocessing as mp
 import re
 from concurrent.futures import ProcessPoolExecutor
@@ -36,6 +35,7 @@ from typing import Any
 from cosim.files import write_atomic
 
 from .cli import CliError, register
+from .rates import homogeneity, wilson_interval
 
 SNAPSHOT_PATTERN = re.compile(r"actor_step_(\d+)\.pt$")
 SELECTION_DIR = "selection"
@@ -81,60 +81,6 @@ def score(report: dict[str, Any], drift_limit: float) -> dict[str, Any]:
     return {"successes": len(wins), "on_target": len(on_target), "episodes": report["episodes"],
             "success_interval": [low, high], "mean_distance": report["mean_distance"],
             "max_drift": max(drifts) if drifts else None}
-
-
-def wilson_interval(successes: int, episodes: int, z: float = 1.96) -> tuple[float, float]:
-    """Wilson score interval of a success rate (95 % for the default ``z``).
-
-    Parameters
-    ----------
-    successes, episodes : int
-        Episodes that reached the end, and episodes run (> 0).
-    z : float
-        Standard-normal quantile of the interval.
-
-    Returns
-    -------
-    (low, high) : tuple of float
-        Bounds of the rate, within [0, 1].
-    """
-    if episodes <= 0 or not 0 <= successes <= episodes:
-        raise ValueError(f"need 0 <= successes <= episodes and episodes > 0, got "
-                         f"{successes} of {episodes}")
-    p, n = successes / episodes, episodes
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
-
-
-def homogeneity(rows: list[dict[str, Any]]) -> dict[str, float] | None:
-    """Chi-square test that all actors share one success rate.
-
-    Parameters
-    ----------
-    rows : list of dict
-        Ranking rows (``successes``, ``episodes``).
-
-    Returns
-    -------
-    dict or None
-        ``pooled_rate``, ``chi2``, ``dof`` and ``p_value`` (the chance of counts at
-        least this spread if every actor had the pooled rate); None for fewer than two
-        actors or a pooled rate of 0 or 1, where the test says nothing.
-    """
-    from scipy.stats import chi2
-
-    if len(rows) < 2:
-        return None
-    wins = sum(r["successes"] for r in rows)
-    total = sum(r["episodes"] for r in rows)
-    rate = wins / total
-    if rate in (0.0, 1.0):
-        return None
-    stat = sum((r["successes"] - r["episodes"] * rate) ** 2 / (r["episodes"] * rate * (1 - rate))
-               for r in rows)
-    dof = len(rows) - 1
-    return {"pooled_rate": rate, "chi2": stat, "dof": dof, "p_value": float(chi2.sf(stat, dof))}
 
 
 def rank_key(row: dict[str, Any]) -> tuple[int, int, float]:

@@ -2,8 +2,9 @@
 
 ``evaluate`` runs seeded episodes of a saved policy (or, with ``--baseline``, of fixed
 ellipse centres: the controller without the learned layer) and writes
-``evaluation.json``: ``episodes``, ``success_rate`` and each episode's summary (final
-x/y/z, distance, drift, max |roll|, |pitch|, |yaw| and max |torque|).
+``evaluation.json``: ``episodes``, ``success_rate`` with its 95 % interval
+(``success_interval``) and each episode's summary (final x/y/z, distance, drift,
+max |roll|, |pitch|, |yaw| and max |torque|).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import numpy as np
 from cosim.files import write_atomic
 
 from .cli import CliError, register
+from .rates import wilson_interval
 
 TRAIN_OUT = "runs"
 
@@ -164,9 +166,10 @@ def evaluate_command(args: argparse.Namespace) -> int:
     folder, report = run_evaluation(args.policy, Path(args.scenario), args.episodes, args.seed,
                                     args.time_limit, args.start_jitter, Path(args.out),
                                     workers=args.workers)
+    low, high = report["success_interval"]
     print(f"{report['policy_label']} on {Path(args.scenario).stem}: success "
-          f"{report['success_rate']:.0%} over {report['episodes']} episodes, mean distance "
-          f"{report['mean_distance']:.3f} m")
+          f"{report['success_rate']:.0%} (95% interval {low:.0%}-{high:.0%}) over "
+          f"{report['episodes']} episodes, mean distance {report['mean_distance']:.3f} m")
     print(folder.resolve())
     return 0
 
@@ -308,9 +311,11 @@ def evaluate(env: Any, policy: Any, seeds: Any, folder: Path | None = None) -> d
 def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
     """The evaluation report of a list of episode records (as :func:`evaluate` makes)."""
     n = len(episodes)
+    wins = sum(bool(e["success"]) for e in episodes)
     return {
         "episodes": n,
-        "success_rate": sum(e["success"] for e in episodes) / n,
+        "success_rate": wins / n,
+        "success_interval": list(wilson_interval(wins, n)),
         "mean_reward": float(np.mean([e["reward"] for e in episodes])),
         "mean_distance": float(np.mean([e["distance"] or 0.0 for e in episodes])),
         "episode": episodes,

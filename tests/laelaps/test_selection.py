@@ -5,13 +5,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import pytest
 import torch
 
 from agent.checkpoint import export_policy
 from agent.ddpg import Actor
 from laelaps.cli import main
-from laelaps.selection import homogeneity, rank_key, score, wilson_interval
+from laelaps.selection import rank_key, score
 
 ROOT = Path(__file__).resolve().parents[2]
 TASK = str(ROOT / "scenarios" / "ramp_up_10_minimal.toml")
@@ -29,28 +28,6 @@ def test_score_counts_successes_within_the_drift_limit():
     assert (row["successes"], row["on_target"], row["max_drift"]) == (2, 1, 0.08)
     better = {**row, "on_target": 2}
     assert sorted([row, better], key=rank_key, reverse=True)[0] is better
-
-
-def test_wilson_interval_matches_the_closed_form_and_stays_in_0_1():
-    # 9 of 10: p = 0.9, z = 1.96 -> centre 0.8447, half-width 0.1931 (tabulated 0.596-0.982)
-    low, high = wilson_interval(9, 10)
-    assert (low, high) == pytest.approx((0.5958, 0.9821), abs=1e-4)
-    assert wilson_interval(0, 10)[0] == 0.0 and wilson_interval(10, 10)[1] == 1.0
-    assert wilson_interval(0, 10)[1] == pytest.approx(0.2775, abs=1e-4)
-    with pytest.raises(ValueError, match="0 <= successes <= episodes"):
-        wilson_interval(11, 10)
-
-
-def test_homogeneity_tells_chance_spread_from_real_differences():
-    rows = [{"successes": k, "episodes": 10} for k in (7, 7, 7)]
-    same = homogeneity(rows)
-    assert same["chi2"] == pytest.approx(0.0) and same["p_value"] == pytest.approx(1.0)
-    apart = homogeneity([{"successes": 0, "episodes": 10}, {"successes": 10, "episodes": 10}])
-    # pooled 0.5: each count is 5 off with variance 2.5 -> chi2 = 2 * 25 / 2.5 = 20, 1 dof
-    assert apart["chi2"] == pytest.approx(20.0) and apart["dof"] == 1
-    assert apart["p_value"] == pytest.approx(7.74e-6, rel=1e-2)
-    assert homogeneity(rows[:1]) is None
-    assert homogeneity([{"successes": 10, "episodes": 10}] * 2) is None
 
 
 def test_select_ranks_kept_actors_and_reuses_their_evaluations(tmp_path, capsys):

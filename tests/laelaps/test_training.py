@@ -25,6 +25,8 @@ def test_evaluate_baseline_writes_evaluation_json(tmp_path, capsys):
     assert code == 0
     report = json.loads((last_line(capsys) / "evaluation.json").read_text())
     assert report["episodes"] == 1 and 0.0 <= report["success_rate"] <= 1.0
+    low, high = report["success_interval"]
+    assert low <= report["success_rate"] <= high and high - low > 0.5  # one episode says little
     ep = report["episode"][0]
     assert ep["reason"] == "time limit" and ep["sim_time"] == pytest.approx(1.0)
     assert ep["failure"] is None                    # the plant's message, when it failed
