@@ -347,9 +347,10 @@ class LaelapsEnv(gym.Env):
         except StepFailed as exc:
             failure = str(exc)
         x, y = self._position()
+        roll, pitch, yaw = (m.get(n) for n in self._angle_names)
         progress = abs(x - self._x0) / self._cos_ramp
         drift = abs(y - self._y0)
-        heading = abs(m.get(self._angle_names[2]))
+        heading = abs(yaw)
         reward = (cfg.w_forward * (progress - self._progress) - cfg.w_drift * (drift - self._drift)
                   - cfg.w_heading * (heading - self._heading))
         self._progress, self._drift, self._heading = progress, drift, heading
@@ -360,7 +361,6 @@ class LaelapsEnv(gym.Env):
             return obs, float(reward), True, False, self._info(reason="plant failure",
                                                                failure=failure)
         obs = self._observe()
-        roll, pitch, yaw = (m.get(n) for n in self._angle_names)
         reason = None
         if abs(roll) > cfg.max_roll:
             reason = "roll"

@@ -48,7 +48,9 @@ def average(paths: list[Path]) -> tuple[Actor, dict]:
 def target_actor(checkpoint: Path) -> tuple[Actor, dict]:
     """The target actor held in a training checkpoint."""
     payload = load_checkpoint(checkpoint)
-    agent = payload["agent"]
+    agent = payload.get("agent") if payload.get("kind") == "ddpg-training" else None
+    if not isinstance(agent, dict) or "actor_target" not in agent:
+        raise CheckpointError(f"{checkpoint} is not a DDPG training checkpoint")
     hidden = tuple(agent["config"]["hidden"])
     actor = Actor(agent["obs_dim"], agent["act_dim"], hidden)
     actor.load_state_dict(agent["actor_target"])

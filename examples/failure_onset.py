@@ -20,6 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
+from agent.env import EnvConfig
+
+#: Half the task's default limits (rad): the attitude counted as calm.
+CALM_ROLL, CALM_YAW = EnvConfig().max_roll / 2, EnvConfig().max_yaw / 2
+
 
 def onset(record: Path, period: float, plant: str) -> dict[str, float]:
     """Max |roll|, |yaw| (rad) over the period before a recorded episode's last, and at its end."""
@@ -64,9 +69,9 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['roll_before']:>13.3f} {r['yaw_before']:>12.3f} {r['roll_end']:>10.3f} "
               f"{r['yaw_end']:>9.3f}")
     if rows:
-        calm = sum(r["roll_before"] < 0.15 and r["yaw_before"] < 0.1 for r in rows)
-        print(f"{len(rows)} failed episodes; in {calm} of them |roll| < 0.15 and |yaw| < 0.1 "
-              f"rad over the period before the last (half the limits or less)")
+        calm = sum(r["roll_before"] < CALM_ROLL and r["yaw_before"] < CALM_YAW for r in rows)
+        print(f"{len(rows)} failed episodes; in {calm} of them |roll| < {CALM_ROLL:g} and "
+              f"|yaw| < {CALM_YAW:g} rad over the period before the last (half the limits)")
     return 0
 
 
