@@ -32,6 +32,8 @@ TROT = {"LF": 0.0, "RF": math.pi, "LH": math.pi, "RH": 0.0}
 MIRRORED_TROT = {"LF": math.pi, "RF": 0.0, "LH": 0.0, "RH": math.pi}
 POSE = ("x", "y", "z", "roll", "pitch", "yaw")
 MIRROR_SIGN = np.array([1, -1, 1, -1, 1, -1])  # y, roll and yaw change sign
+STEP = 1e-3  # s, the control period the master steps at
+PRINT_EVERY = 0.5  # s, between the printed yaw and y values
 
 
 def trot(hips: tuple[float, float], phases: dict[str, float], seconds: float,
@@ -44,12 +46,12 @@ def trot(hips: tuple[float, float], phases: dict[str, float], seconds: float,
                                    params=params, reduced=reduced),
              "controller": LaelapsController()}
     master = Master(comps, matching_connections(comps, "controller", "plant")
-                    + matching_connections(comps, "plant", "controller"), step_size=1e-3)
+                    + matching_connections(comps, "plant", "controller"), step_size=STEP)
     for leg, phase in phases.items():
         master.set(f"controller.{leg}.trajectory.phase", phase)
     master.initialize()
     rows = []
-    for _ in range(int(round(seconds / master.step_size))):
+    for _ in range(int(round(seconds / STEP))):
         master.step()
         rows.append([master.get(f"plant.body.{n}") for n in POSE])
     master.terminate()
@@ -66,11 +68,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--seconds must be > 0, got {args.seconds}")
     model = LaelapsParameters().body
     hips = (model.hip_y_left, model.hip_y_right)
-    every = 500
+    every = int(round(PRINT_EVERY / STEP))
     for label, h in (("as modelled", hips), ("symmetric hips", (0.2, -0.2)),
                      ("hips mirrored", (-hips[1], -hips[0]))):
         pose = trot(h, TROT, args.seconds, args.ramp_deg)
-        marks = ", ".join(f"{(i + 1) / 1000:.1f} s: {pose[i, 5]:+.3f}/{pose[i, 1]:+.3f}"
+        marks = ", ".join(f"{(i + 1) * STEP:.1f} s: {pose[i, 5]:+.3f}/{pose[i, 1]:+.3f}"
                           for i in range(every - 1, len(pose), every))
         print(f"{label:>15} (hips {h[0]:+.3f}, {h[1]:+.3f}) yaw/y: {marks}")
     base = trot(hips, TROT, 1.0, args.ramp_deg)
@@ -78,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     nudged = trot((hips[0] + 1e-9, hips[1]), TROT, 1.0, args.ramp_deg)
     print("largest difference, roll and yaw (rad): the mirror image | the 1e-9 m change")
     for until in (0.05, 0.2, 0.5, 1.0):
-        n = int(round(until / 1e-3))
+        n = int(round(until / STEP))
         m = np.abs(base[:n] - MIRROR_SIGN * mirrored[:n]).max(axis=0)
         c = np.abs(base[:n] - nudged[:n]).max(axis=0)
         print(f"  first {until:.2f} s: {m[3]:.2e} {m[5]:.2e} | {c[3]:.2e} {c[5]:.2e}")

@@ -91,7 +91,8 @@ def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
 
 def train_command(args: argparse.Namespace) -> int:
     """Train DDPG on the scenario's task; print the run folder last."""
-    from agent.train import CHECKPOINT_NAME, TrainConfig, train
+    from agent.checkpoint import CHECKPOINT_NAME
+    from agent.train import TrainConfig, train
 
     path = Path(args.scenario)
     if args.start_jitter is not None and not args.start_jitter >= 0:
