@@ -15,10 +15,18 @@ them if all had the same rate (a chi-square test of homogeneity over the actors)
 large p-value says the ranking cannot tell them apart, and that the top one's count is
 mostly luck; evaluate the leaders on more seeds before choosing.
 
+That is the second stage, ``--confirm K``: the K first of the ranking are run on
+``--confirm-episodes`` (default 50) fresh seeds, from ``--confirm-seed`` (default: the
+seed after the ranking's), and ranked again on those episodes alone. The first stage's
+counts are left out of it, since they are what made the leaders leaders (the winner's
+bias); with few leaders and many episodes the chosen actor's second count is close to a
+fair measure of its rate.
+
 Each actor's evaluation goes to ``RUN/selection/actor_step_NNNNNN/evaluation.json``; an
 actor that already has one there (with the same seeds and settings) is not run again, so
-``select`` can be repeated while the run goes on. The ranking is printed and written to
-``RUN/selection.json``.
+``select`` can be repeated while the run goes on; the second stage's go under
+``RUN/selection/confirm/``. The ranking (and the second stage's, with the chosen actor) is
+printed and written to ``RUN/selection.json``.
 """
 
 from __future__ import annotations
@@ -40,6 +48,7 @@ from .rates import homogeneity, wilson_interval
 SNAPSHOT_PATTERN = re.compile(r"actor_step_(\d+)\.pt$")
 SELECTION_DIR = "selection"
 SELECTION_FILE = "selection.json"
+CONFIRM_DIR = "confirm"
 
 
 def _add_select_arguments(parser: argparse.ArgumentParser) -> None:
@@ -60,6 +69,15 @@ def _add_select_arguments(parser: argparse.ArgumentParser) -> None:
                         help="only actors kept at step N or later (default 0)")
     parser.add_argument("--workers", type=int, default=1, metavar="N",
                         help="evaluate N actors at a time, one process each (default 1)")
+    parser.add_argument("--confirm", type=int, default=0, metavar="K",
+                        help="then run the K first of the ranking on --confirm-episodes "
+                             "fresh seeds and rank them again on those alone (default 0: no "
+                             "second stage)")
+    parser.add_argument("--confirm-episodes", type=int, default=50, metavar="M",
+                        help="episodes per actor in the second stage (default 50)")
+    parser.add_argument("--confirm-seed", type=int, default=None, metavar="S",
+                        help="seed of the second stage's first episode (default: the one "
+                             "after the ranking's seeds)")
 
 
 def kept_actors(run: Path, from_step: int = 0) -> list[tuple[int, Path]]:
@@ -109,6 +127,37 @@ def _cached(folder: Path, settings: dict[str, Any]) -> dict[str, Any] | None:
     return report if same else None
 
 
+def _evaluate_all(env_fn: Any, actors: list[tuple[int, Path]], root: Path,
+                  settings: dict[str, Any], workers: int) -> dict[int, dict[str, Any]]:
+    """Evaluation report per step of ``actors`` on ``settings["seeds"]``.
+
+    Each report goes to ``root/actor_step_NNNNNN/evaluation.json``; one already there with
+    the same settings is reused. ``workers`` actors are run at a time, one process each.
+    """
+    seeds = settings["seeds"]
+    reports: dict[int, dict[str, Any]] = {}
+    todo = []
+    for step, path in actors:
+        folder = root / path.stem
+        cached = _cached(folder, settings)
+        if cached is not None:
+            reports[step] = cached
+        else:
+            todo.append((step, path, folder))
+    if workers == 1 or len(todo) < 2:
+        for step, path, folder in todo:
+            reports[step] = _evaluate_actor(env_fn, str(path), seeds, str(folder), settings)
+    else:
+        with ProcessPoolExecutor(min(workers, len(todo)),
+                                 mp_context=mp.get_context("spawn")) as pool:
+            done = pool.map(_evaluate_actor, [env_fn] * len(todo), [str(p) for _, p, _ in todo],
+                            [seeds] * len(todo), [str(f) for *_, f in todo],
+                            [settings] * len(todo))
+            for (step, _, _), report in zip(todo, done, strict=True):
+                reports[step] = report
+    return reports
+
+
 def select_command(args: argparse.Namespace) -> int:
     """Evaluate the run's kept actors, print and write their ranking."""
     from .training import check_evaluation_options, check_policy_fits, scenario_env
@@ -119,6 +168,18 @@ def select_command(args: argparse.Namespace) -> int:
     check_evaluation_options(args.episodes, args.start_jitter, args.workers)
     if not args.drift_limit > 0:
         raise CliError(f"--drift-limit must be > 0 m, got {args.drift_limit}")
+    if args.confirm < 0:
+        raise CliError(f"--confirm must be >= 0 actors, got {args.confirm}")
+    if args.confirm:
+        check_evaluation_options(args.confirm_episodes, args.start_jitter, args.workers)
+    confirm_seed = (args.seed + args.episodes if args.confirm_seed is None
+                    else args.confirm_seed)
+    seeds = list(range(args.seed, args.seed + args.episodes))
+    confirm_seeds = list(range(confirm_seed, confirm_seed + args.confirm_episodes))
+    if args.confirm and set(seeds) & set(confirm_seeds):
+        raise CliError(f"--confirm-seed {confirm_seed}: the second stage's seeds "
+                       f"{confirm_seeds[0]}-{confirm_seeds[-1]} overlap the ranking's "
+                       f"{seeds[0]}-{seeds[-1]}; expected fresh seeds")
     actors = kept_actors(run, args.from_step)
     if not actors:
         raise CliError(f"{run} holds no kept actors (actor_step_*.pt) from step "
@@ -126,40 +187,43 @@ def select_command(args: argparse.Namespace) -> int:
     scenario, env_fn = scenario_env(Path(args.scenario), args.time_limit, args.start_jitter)
     for _, path in actors:
         check_policy_fits(str(path), env_fn.config)
-    seeds = list(range(args.seed, args.seed + args.episodes))
     settings = {"scenario": str(Path(args.scenario).resolve()), "seeds": seeds,
                 "time_limit": env_fn.config.time_limit, "start_jitter": args.start_jitter}
     # the task as run (agent period, observation, weights, ...): an edited [task] table
     # must not reuse evaluations made under the old one; JSON types, as the cache holds
     settings["task"] = json.loads(json.dumps(asdict(env_fn.config)))
-    reports: dict[int, dict[str, Any]] = {}
-    todo = []
-    for step, path in actors:
-        folder = run / SELECTION_DIR / path.stem
-        cached = _cached(folder, settings)
-        if cached is not None:
-            reports[step] = cached
-        else:
-            todo.append((step, path, folder))
-    if args.workers == 1 or len(todo) < 2:
-        for step, path, folder in todo:
-            reports[step] = _evaluate_actor(env_fn, str(path), seeds, str(folder), settings)
-    else:
-        with ProcessPoolExecutor(min(args.workers, len(todo)),
-                                 mp_context=mp.get_context("spawn")) as pool:
-            done = pool.map(_evaluate_actor, [env_fn] * len(todo), [str(p) for _, p, _ in todo],
-                            [seeds] * len(todo), [str(f) for *_, f in todo],
-                            [settings] * len(todo))
-            for (step, _, _), report in zip(todo, done, strict=True):
-                reports[step] = report
-    rows = sorted(({"step": step, "actor": str(path), **score(reports[step], args.drift_limit)}
-                   for step, path in actors), key=rank_key, reverse=True)
+    reports = _evaluate_all(env_fn, actors, run / SELECTION_DIR, settings, args.workers)
+    rows = _ranking(actors, reports, args.drift_limit)
     test = homogeneity(rows)
-    write_atomic(run / SELECTION_FILE, json.dumps(
-        {**settings, "drift_limit": args.drift_limit, "ranking": rows, "homogeneity": test},
-        indent=2) + "\n")
+    table = {**settings, "drift_limit": args.drift_limit, "ranking": rows, "homogeneity": test}
     print(f"{scenario.name}: {len(rows)} actors, {args.episodes} episodes each (seeds "
           f"{seeds[0]}-{seeds[-1]}), best first")
+    _print_table(rows, test)
+    if args.confirm:
+        leaders = [(r["step"], Path(r["actor"])) for r in rows[:args.confirm]]
+        second = {**settings, "seeds": confirm_seeds}
+        reports = _evaluate_all(env_fn, leaders, run / SELECTION_DIR / CONFIRM_DIR, second,
+                                args.workers)
+        again = _ranking(leaders, reports, args.drift_limit)
+        table["confirmation"] = {"seeds": confirm_seeds, "ranking": again,
+                                 "homogeneity": homogeneity(again), "chosen": again[0]}
+        print(f"second stage: the {len(again)} first, {args.confirm_episodes} fresh episodes "
+              f"each (seeds {confirm_seeds[0]}-{confirm_seeds[-1]}), ranked on these alone")
+        _print_table(again, table["confirmation"]["homogeneity"])
+        print(f"chosen: step {again[0]['step']} ({again[0]['actor']})")
+    write_atomic(run / SELECTION_FILE, json.dumps(table, indent=2) + "\n")
+    print((run / SELECTION_FILE).resolve())
+    return 0
+
+
+def _ranking(actors: list[tuple[int, Path]], reports: dict[int, dict[str, Any]],
+             drift_limit: float) -> list[dict[str, Any]]:
+    """Rows of :func:`score` per actor, best first (:func:`rank_key`)."""
+    return sorted(({"step": step, "actor": str(path), **score(reports[step], drift_limit)}
+                   for step, path in actors), key=rank_key, reverse=True)
+
+
+def _print_table(rows: list[dict[str, Any]], test: dict[str, Any] | None) -> None:
     print(f"{'step':>7} {'end':>5} {'rate 95% interval':>17} {'drift ok':>8} {'mean dist':>9} "
           f"{'max drift':>9}")
     for r in rows:
@@ -173,8 +237,6 @@ def select_command(args: argparse.Namespace) -> int:
                    "the counts differ more than chance alone would make them")
         print(f"pooled rate {test['pooled_rate']:.2f}; chi-square test of one rate for all: "
               f"p = {test['p_value']:.2f} ({verdict})")
-    print((run / SELECTION_FILE).resolve())
-    return 0
 
 
 register("select", "rank a run's kept actors on seeded episodes (choose the one to ship)",

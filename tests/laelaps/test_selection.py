@@ -58,3 +58,38 @@ def test_select_refuses_a_run_without_kept_actors(tmp_path, capsys):
     assert "no kept actors" in capsys.readouterr().err
     assert main(["select", str(tmp_path / "nope"), TASK]) == 2
     assert "no training run folder" in capsys.readouterr().err
+
+
+def test_confirm_ranks_the_leaders_again_on_fresh_seeds_alone(tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    torch.manual_seed(1)
+    for step in (500, 1000, 1500):
+        export_policy(Actor(6, 8, (8, 8)), run / f"actor_step_{step:06d}.pt", {"step": step})
+    args = ["select", str(run), TASK, "--episodes", "1", "--time-limit", "0.3",
+            "--confirm", "2", "--confirm-episodes", "2"]
+    assert main(args) == 0
+    table = json.loads((run / "selection.json").read_text())
+    second = table["confirmation"]
+    assert second["seeds"] == [101, 102]                 # right after the ranking's seed 100
+    leaders = {r["step"] for r in table["ranking"][:2]}
+    assert {r["step"] for r in second["ranking"]} == leaders
+    assert second["chosen"] == second["ranking"][0]
+    for row in second["ranking"]:
+        report = json.loads((run / "selection" / "confirm" / Path(row["actor"]).stem
+                             / "evaluation.json").read_text())
+        assert [e["seed"] for e in report["episode"]] == [101, 102]
+        assert row["episodes"] == 2                      # the second stage's episodes only
+    out = capsys.readouterr().out
+    assert "second stage" in out and f"chosen: step {second['chosen']['step']}" in out
+
+
+def test_confirm_refuses_seeds_that_overlap_the_ranking(tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    export_policy(Actor(6, 8, (8, 8)), run / "actor_step_000500.pt", {"step": 500})
+    assert main(["select", str(run), TASK, "--confirm", "1", "--confirm-seed", "105"]) == 2
+    err = capsys.readouterr().err
+    assert "overlap the ranking's 100-109" in err and len(err.strip().splitlines()) == 1
+    assert main(["select", str(run), TASK, "--confirm", "-1"]) == 2
+    assert "--confirm must be >= 0" in capsys.readouterr().err
