@@ -1,4 +1,4 @@
-"""examples/failure_onset.py and examples/average_actors.py on small known inputs."""
+"""examples/failure_onset.py, average_actors.py and ensemble_actors.py on small known inputs."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 import torch
 
-from agent.checkpoint import export_policy, load_policy
-from agent.ddpg import Actor
+from agent.checkpoint import export_policy, load_policy, save_checkpoint
+from agent.ddpg import DDPG, Actor, DDPGConfig
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -59,3 +59,34 @@ def test_average_actors_writes_the_mean_weights(tmp_path, capsys):
     assert average.main([str(tmp_path / "x.pt"), str(paths[0]), str(tmp_path / "other.pt")]) == 2
     assert "differ in size" in capsys.readouterr().err
     assert average.main([str(tmp_path / "x.pt")]) == 2
+
+
+def test_ensemble_means_the_actions_or_takes_the_critics_favourite(tmp_path, capsys):
+    ensemble = _load("ensemble_actors")
+    torch.manual_seed(0)
+    paths = [export_policy(Actor(6, 8, (4, 3)), tmp_path / f"a{i}.pt") for i in range(3)]
+    policies = [load_policy(p) for p in paths]
+    obs = np.linspace(-0.2, 0.2, 6).astype(np.float32)
+    actions = np.stack([p(obs) for p in policies])
+    assert np.allclose(ensemble.Ensemble(policies)(obs), actions.mean(axis=0), atol=1e-7)
+    agent = DDPG(6, 8, DDPGConfig(hidden=(4, 3)))
+    ckpt = save_checkpoint(tmp_path / "checkpoint.pt",
+                           {"kind": "ddpg-training", "agent": agent.state_dict()})
+    critic = ensemble.load_critic(ckpt, 6, 8)
+    with torch.no_grad():
+        q = critic(torch.from_numpy(np.repeat(obs[None], 3, 0)), torch.from_numpy(actions))
+    best = actions[int(torch.argmax(q))]
+    assert np.array_equal(ensemble.Ensemble(policies, critic)(obs), best)
+    task = str(EXAMPLES.parent / "scenarios" / "ramp_up_10_minimal.toml")
+    out = tmp_path / "report.json"
+    assert ensemble.main([task, *map(str, paths), "--mode", "critic", "--critic", str(ckpt),
+                          "--episodes", "1", "--time-limit", "0.3", "--out", str(out)]) == 0
+    assert json.loads(out.read_text())["mode"] == "critic"
+    assert "3 actors (critic): reached the end in 0 / 1" in capsys.readouterr().out
+    assert ensemble.main([task, str(paths[0]), "--mode", "critic"]) == 2
+    assert "needs --critic" in capsys.readouterr().err
+    small = DDPG(3, 1, DDPGConfig(hidden=(4, 3)))
+    other = save_checkpoint(tmp_path / "other.pt", {"kind": "ddpg-training",
+                                                    "agent": small.state_dict()})
+    assert ensemble.main([task, str(paths[0]), "--mode", "critic", "--critic", str(other)]) == 2
+    assert "takes 3 observations and 1 actions" in capsys.readouterr().err
