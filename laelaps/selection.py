@@ -119,10 +119,21 @@ def _evaluate_actor(env_fn: Any, actor: str, seeds: list[int], folder: str,
 
 
 def _cached(folder: Path, settings: dict[str, Any]) -> dict[str, Any] | None:
+    """The report in ``folder`` if it was made with ``settings``, else None.
+
+    A task setting that the report does not name is one added to :class:`EnvConfig`
+    after it was made; such settings are off by default, so the report counts as made
+    with their defaults and is reused when the task has them too.
+    """
+    from agent.env import EnvConfig
+
     try:
         report = json.loads((folder / "evaluation.json").read_text())
     except (OSError, ValueError):
         return None
+    if isinstance(report.get("task"), dict):
+        defaults = json.loads(json.dumps(asdict(EnvConfig())))
+        report = {**report, "task": {**defaults, **report["task"]}}
     same = all(report.get(k) == v for k, v in settings.items())
     return report if same else None
 

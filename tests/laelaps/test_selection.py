@@ -48,6 +48,18 @@ def test_select_ranks_kept_actors_and_reuses_their_evaluations(tmp_path, capsys)
     first = done.stat().st_mtime_ns
     assert main(args + ["--from-step", "500"]) == 0
     assert done.stat().st_mtime_ns == first           # same seeds and settings: not rerun
+    # a report made before a task setting existed counts as made with its default
+    report = json.loads(done.read_text())
+    del report["task"]["w_heading"]
+    done.write_text(json.dumps(report))
+    first = done.stat().st_mtime_ns
+    assert main(args) == 0
+    assert done.stat().st_mtime_ns == first
+    report["task"]["w_heading"] = 1.0                  # made with another value: not reused
+    done.write_text(json.dumps(report))
+    first = done.stat().st_mtime_ns
+    assert main(args) == 0
+    assert done.stat().st_mtime_ns != first
     assert main(args[:-2] + ["--time-limit", "0.6"]) == 0
     assert done.stat().st_mtime_ns != first           # other settings: evaluated again
     capsys.readouterr()
