@@ -90,3 +90,40 @@ def test_ensemble_means_the_actions_or_takes_the_critics_favourite(tmp_path, cap
                                                     "agent": small.state_dict()})
     assert ensemble.main([task, str(paths[0]), "--mode", "critic", "--critic", str(other)]) == 2
     assert "takes 3 observations and 1 actions" in capsys.readouterr().err
+
+
+def test_gait_use_counts_torques_at_the_limit_by_joint_and_by_tenth(tmp_path, capsys):
+    gait = _load("gait_use")
+    t = np.arange(0.0, 2.0, 0.01) + 0.05              # an episode that starts at 0.05 s
+    since = (t - t[0]) % 1.0
+    hip = np.where(since < 0.1, 50.0, 10.0)           # at the limit in each first tenth
+    zeros = np.zeros_like(t)
+    np.savez(tmp_path / "episode-0.npz", time=t, **{
+        "controller.LF.hip.torque": hip, "controller.LF.knee.torque": -50.0 + zeros,
+        "plant.body.wx": 1.0 + zeros, "plant.body.wy": zeros, "plant.body.wz": -2.0 + zeros})
+    use = gait.torque_use([tmp_path], 50.0, 1.0)
+    assert use["episodes"] == 1
+    assert use["joints"] == {"LF.hip": pytest.approx(0.1), "LF.knee": 1.0}
+    assert use["by_tenth"][0]["at_limit"] == 1.0          # both joints
+    assert use["by_tenth"][5]["at_limit"] == 0.5          # the knee only
+    assert use["by_tenth"][3]["rates"] == pytest.approx([1.0, 0.0, 2.0])
+    assert gait.main(["torques", str(tmp_path / "none")]) == 2
+    assert "no episode-*.npz" in capsys.readouterr().err
+
+
+def test_gait_use_front_shift_moves_only_the_front_toes(tmp_path, capsys):
+    gait = _load("gait_use")
+
+    def asks(obs):
+        return np.array([0.5, 0.9, -0.2, 0.0, 0.1, 0.2, 0.3, 0.4], dtype=np.float32)
+
+    shifted = gait.FrontShifted(asks, 0.03, (-0.1, 0.1), (-0.13, 0.13))(np.zeros(6))
+    xc = 0.13 * shifted[:4]                           # what the widened env makes of it
+    assert xc == pytest.approx([0.05, 0.09 + 0.03, -0.02 + 0.03, 0.0], abs=1e-6)
+    assert shifted[4:] == pytest.approx([0.1, 0.2, 0.3, 0.4])
+    policy = export_policy(Actor(6, 8, (4, 3)), tmp_path / "a.pt")
+    task = str(EXAMPLES.parent / "scenarios" / "ramp_up_10_minimal.toml")
+    assert gait.main(["actions", str(policy), task, "--episodes", "1", "--time-limit", "0.3",
+                      "--front-shift", "0.03"]) == 0
+    out = capsys.readouterr().out
+    assert "actions over 1 episodes" in out and "reached the end in 0 / 1" in out
