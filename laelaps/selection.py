@@ -6,7 +6,8 @@ robust an actor is, so ``select`` evaluates each kept actor on ``--episodes`` se
 episodes (seeds ``--seed`` .. ``--seed + episodes - 1``: choose them apart from the seeds
 the results are reported on) and ranks them: first by the episodes that reached the end
 with a lateral drift within ``--drift-limit``, then by the episodes that reached the end,
-then by the mean distance along the slope.
+then by the mean distance along the slope (``--rank-by end`` puts the episodes that
+reached the end first).
 
 A count out of ten episodes is a rough measure: at a true success rate of 0.7 it spreads
 over about 5 to 9. So the table gives each actor's 95 % (Wilson) interval of the rate,
@@ -65,6 +66,9 @@ def _add_select_arguments(parser: argparse.ArgumentParser) -> None:
                         help="seeded random start, 0..S s of neutral trotting (default 0.21)")
     parser.add_argument("--drift-limit", type=float, default=0.05, metavar="M",
                         help="lateral drift that counts as on target, m (default 0.05)")
+    parser.add_argument("--rank-by", choices=("on-target", "end"), default="on-target",
+                        help="rank first by the ends within the drift limit (on-target, "
+                             "default) or by all ends (end)")
     parser.add_argument("--from-step", type=int, default=0, metavar="N",
                         help="only actors kept at step N or later (default 0)")
     parser.add_argument("--workers", type=int, default=1, metavar="N",
@@ -101,8 +105,14 @@ def score(report: dict[str, Any], drift_limit: float) -> dict[str, Any]:
             "max_drift": max(drifts) if drifts else None}
 
 
-def rank_key(row: dict[str, Any]) -> tuple[int, int, float]:
-    """Sort key, best first when sorted in reverse."""
+def rank_key(row: dict[str, Any], by: str = "on-target") -> tuple[int, int, float]:
+    """Sort key, best first when sorted in reverse.
+
+    ``by="on-target"``: the ends within the drift limit, then all ends, then the mean
+    distance; ``by="end"``: all ends first, then those within the limit, then the distance.
+    """
+    if by == "end":
+        return row["successes"], row["on_target"], row["mean_distance"]
     return row["on_target"], row["successes"], row["mean_distance"]
 
 
@@ -204,9 +214,10 @@ def select_command(args: argparse.Namespace) -> int:
     # must not reuse evaluations made under the old one; JSON types, as the cache holds
     settings["task"] = json.loads(json.dumps(asdict(env_fn.config)))
     reports = _evaluate_all(env_fn, actors, run / SELECTION_DIR, settings, args.workers)
-    rows = _ranking(actors, reports, args.drift_limit)
+    rows = _ranking(actors, reports, args.drift_limit, args.rank_by)
     test = homogeneity(rows)
-    table = {**settings, "drift_limit": args.drift_limit, "ranking": rows, "homogeneity": test}
+    table = {**settings, "drift_limit": args.drift_limit, "rank_by": args.rank_by,
+             "ranking": rows, "homogeneity": test}
     print(f"{scenario.name}: {len(rows)} actors, {args.episodes} episodes each (seeds "
           f"{seeds[0]}-{seeds[-1]}), best first")
     _print_table(rows, test)
@@ -215,7 +226,7 @@ def select_command(args: argparse.Namespace) -> int:
         second = {**settings, "seeds": confirm_seeds}
         reports = _evaluate_all(env_fn, leaders, run / SELECTION_DIR / CONFIRM_DIR, second,
                                 args.workers)
-        again = _ranking(leaders, reports, args.drift_limit)
+        again = _ranking(leaders, reports, args.drift_limit, args.rank_by)
         table["confirmation"] = {"seeds": confirm_seeds, "ranking": again,
                                  "homogeneity": homogeneity(again), "chosen": again[0]}
         print(f"second stage: the {len(again)} first, {args.confirm_episodes} fresh episodes "
@@ -228,10 +239,10 @@ def select_command(args: argparse.Namespace) -> int:
 
 
 def _ranking(actors: list[tuple[int, Path]], reports: dict[int, dict[str, Any]],
-             drift_limit: float) -> list[dict[str, Any]]:
-    """Rows of :func:`score` per actor, best first (:func:`rank_key`)."""
+             drift_limit: float, by: str) -> list[dict[str, Any]]:
+    """Rows of :func:`score` per actor, best first (:func:`rank_key` ``by``)."""
     return sorted(({"step": step, "actor": str(path), **score(reports[step], drift_limit)}
-                   for step, path in actors), key=rank_key, reverse=True)
+                   for step, path in actors), key=lambda row: rank_key(row, by), reverse=True)
 
 
 def _print_table(rows: list[dict[str, Any]], test: dict[str, Any] | None) -> None:

@@ -28,6 +28,10 @@ def test_score_counts_successes_within_the_drift_limit():
     assert (row["successes"], row["on_target"], row["max_drift"]) == (2, 1, 0.08)
     better = {**row, "on_target": 2}
     assert sorted([row, better], key=rank_key, reverse=True)[0] is better
+    # more ends but fewer within the limit: first only when ranking by ends
+    reaches = {**row, "successes": 3, "on_target": 0}
+    assert sorted([row, reaches], key=rank_key, reverse=True)[0] is row
+    assert sorted([row, reaches], key=lambda r: rank_key(r, "end"), reverse=True)[0] is reaches
 
 
 def test_select_ranks_kept_actors_and_reuses_their_evaluations(tmp_path, capsys):
@@ -79,9 +83,10 @@ def test_confirm_ranks_the_leaders_again_on_fresh_seeds_alone(tmp_path, capsys):
     for step in (500, 1000, 1500):
         export_policy(Actor(6, 8, (8, 8)), run / f"actor_step_{step:06d}.pt", {"step": step})
     args = ["select", str(run), TASK, "--episodes", "1", "--time-limit", "0.3",
-            "--confirm", "2", "--confirm-episodes", "2"]
+            "--confirm", "2", "--confirm-episodes", "2", "--rank-by", "end"]
     assert main(args) == 0
     table = json.loads((run / "selection.json").read_text())
+    assert table["rank_by"] == "end"
     second = table["confirmation"]
     assert second["seeds"] == [101, 102]                 # right after the ranking's seed 100
     leaders = {r["step"] for r in table["ranking"][:2]}
