@@ -191,8 +191,8 @@ def select_command(args: argparse.Namespace) -> int:
         raise CliError(f"--drift-limit must be > 0 m, got {args.drift_limit}")
     if args.confirm < 0:
         raise CliError(f"--confirm must be >= 0 actors, got {args.confirm}")
-    if args.confirm:
-        check_evaluation_options(args.confirm_episodes, args.start_jitter, args.workers)
+    if args.confirm and args.confirm_episodes < 1:
+        raise CliError(f"--confirm-episodes must be >= 1, got {args.confirm_episodes}")
     confirm_seed = (args.seed + args.episodes if args.confirm_seed is None
                     else args.confirm_seed)
     seeds = list(range(args.seed, args.seed + args.episodes))

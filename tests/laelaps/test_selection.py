@@ -110,3 +110,5 @@ def test_confirm_refuses_seeds_that_overlap_the_ranking(tmp_path, capsys):
     assert "overlap the ranking's 100-109" in err and len(err.strip().splitlines()) == 1
     assert main(["select", str(run), TASK, "--confirm", "-1"]) == 2
     assert "--confirm must be >= 0" in capsys.readouterr().err
+    assert main(["select", str(run), TASK, "--confirm", "1", "--confirm-episodes", "0"]) == 2
+    assert "--confirm-episodes must be >= 1, got 0" in capsys.readouterr().err
