@@ -221,6 +221,7 @@ def select_command(args: argparse.Namespace) -> int:
     print(f"{scenario.name}: {len(rows)} actors, {args.episodes} episodes each (seeds "
           f"{seeds[0]}-{seeds[-1]}), best first")
     _print_table(rows, test)
+    write_atomic(run / SELECTION_FILE, json.dumps(table, indent=2) + "\n")  # before stage 2
     if args.confirm:
         leaders = [(r["step"], Path(r["actor"])) for r in rows[:args.confirm]]
         second = {**settings, "seeds": confirm_seeds}
@@ -233,7 +234,7 @@ def select_command(args: argparse.Namespace) -> int:
               f"each (seeds {confirm_seeds[0]}-{confirm_seeds[-1]}), ranked on these alone")
         _print_table(again, table["confirmation"]["homogeneity"])
         print(f"chosen: step {again[0]['step']} ({again[0]['actor']})")
-    write_atomic(run / SELECTION_FILE, json.dumps(table, indent=2) + "\n")
+        write_atomic(run / SELECTION_FILE, json.dumps(table, indent=2) + "\n")
     print((run / SELECTION_FILE).resolve())
     return 0
 
