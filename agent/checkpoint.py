@@ -117,6 +117,23 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     return payload
 
 
+def load_training_state(path: str | os.PathLike,
+                        keys: tuple[str, ...] = ()) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Read a training checkpoint; return (payload, its agent state).
+
+    Raises
+    ------
+    CheckpointError
+        As :func:`load_checkpoint`, and when the file is not a DDPG training checkpoint
+        or its agent state lacks one of ``keys``.
+    """
+    payload = load_checkpoint(path)
+    state = payload.get("agent") if payload.get("kind") == "ddpg-training" else None
+    if not isinstance(state, Mapping) or not all(k in state for k in keys):
+        raise CheckpointError(f"{path} is not a DDPG training checkpoint")
+    return payload, dict(state)
+
+
 def check_compatible(path: str | os.PathLike, payload: Mapping[str, Any], obs_dim: int,
                      act_dim: int, hidden: tuple[int, ...]) -> None:
     """Refuse a checkpoint made for other observation/action sizes or network sizes."""

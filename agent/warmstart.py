@@ -25,7 +25,13 @@ from typing import Any
 
 import torch
 
-from .checkpoint import CHECKPOINT_NAME, CheckpointError, check_sizes, load_checkpoint, load_policy
+from .checkpoint import (
+    CHECKPOINT_NAME,
+    CheckpointError,
+    check_sizes,
+    load_policy,
+    load_training_state,
+)
 from .ddpg import DDPG
 from .env import OBSERVED
 
@@ -121,11 +127,7 @@ def start_from_checkpoint(agent: DDPG, path: Path, names: Sequence[str] | None) 
     path = Path(path)
     if path.is_dir():
         path = path / CHECKPOINT_NAME
-    payload = load_checkpoint(path)
-    state = payload.get("agent") if payload.get("kind") == "ddpg-training" else None
-    if not isinstance(state, Mapping) or not all(
-            k in state for k in ("obs_dim", "act_dim", "config", *_NETWORKS)):
-        raise CheckpointError(f"{path} is not a DDPG training checkpoint")
+    payload, state = load_training_state(path, ("obs_dim", "act_dim", "config", *_NETWORKS))
     obs_dim = int(state["obs_dim"])
     check_sizes(f"init source {path}", (obs_dim, state["act_dim"], state["config"]["hidden"]),
                 agent.obs_dim if names is None else None, agent.act_dim, agent.config.hidden)

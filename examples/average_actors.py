@@ -19,7 +19,7 @@ from pathlib import Path
 
 import torch
 
-from agent.checkpoint import CheckpointError, export_policy, load_checkpoint, load_policy
+from agent.checkpoint import CheckpointError, export_policy, load_policy, load_training_state
 from agent.ddpg import Actor
 
 
@@ -47,10 +47,7 @@ def average(paths: list[Path]) -> tuple[Actor, dict]:
 
 def target_actor(checkpoint: Path) -> tuple[Actor, dict]:
     """The target actor held in a training checkpoint."""
-    payload = load_checkpoint(checkpoint)
-    agent = payload.get("agent") if payload.get("kind") == "ddpg-training" else None
-    if not isinstance(agent, dict) or "actor_target" not in agent:
-        raise CheckpointError(f"{checkpoint} is not a DDPG training checkpoint")
+    payload, agent = load_training_state(checkpoint, ("actor_target",))
     hidden = tuple(agent["config"]["hidden"])
     actor = Actor(agent["obs_dim"], agent["act_dim"], hidden)
     actor.load_state_dict(agent["actor_target"])

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from agent.checkpoint import CheckpointError, Policy, load_checkpoint
+from agent.checkpoint import CheckpointError, Policy, load_training_state
 from agent.ddpg import Critic
 from cosim.errors import ConfigurationError
 from cosim.files import write_atomic
@@ -59,10 +59,7 @@ class Ensemble:
 
 def load_critic(checkpoint: Path, obs_dim: int, act_dim: int) -> Critic:
     """The critic held in a DDPG training checkpoint, refused unless its sizes fit."""
-    payload = load_checkpoint(checkpoint)
-    agent = payload.get("agent") if payload.get("kind") == "ddpg-training" else None
-    if not isinstance(agent, dict) or "critic" not in agent:
-        raise CheckpointError(f"{checkpoint} is not a DDPG training checkpoint")
+    _, agent = load_training_state(checkpoint, ("critic",))
     if (agent["obs_dim"], agent["act_dim"]) != (obs_dim, act_dim):
         raise CheckpointError(
             f"the critic of {checkpoint} takes {agent['obs_dim']} observations and "
