@@ -90,7 +90,11 @@ class FrontShifted:
         self.wide_mid, self.wide_half = (wide[0] + wide[1]) / 2, (wide[1] - wide[0]) / 2
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        action = np.asarray(self.policy(obs), dtype=np.float64).copy()
+        return self.moved(self.policy(obs))
+
+    def moved(self, asked: np.ndarray) -> np.ndarray:
+        """The action, in the wide range, for the policy's action ``asked``."""
+        action = np.asarray(asked, dtype=np.float64).copy()
         xc = self.narrow_mid + self.narrow_half * action[:4]
         xc[list(FRONT)] += self.shift
         action[:4] = (xc - self.wide_mid) / self.wide_half
@@ -113,17 +117,17 @@ def _actions(args: argparse.Namespace) -> int:
     _, env_fn = scenario_env(args.scenario, args.time_limit, args.start_jitter)
     policy, _ = check_policy_fits(str(args.policy), env_fn.config)
     taken: list[np.ndarray] = []
-
-    def recording(obs: np.ndarray) -> np.ndarray:
-        taken.append(policy(obs))
-        return act(obs)
-
-    act = policy
+    shifted = None
     if args.front_shift:
         narrow = env_fn.config.xc_range
         wide = (narrow[0] - abs(args.front_shift), narrow[1] + abs(args.front_shift))
         env_fn = replace(env_fn, config=replace(env_fn.config, xc_range=wide))
-        act = FrontShifted(policy, args.front_shift, narrow, wide)
+        shifted = FrontShifted(policy, args.front_shift, narrow, wide)
+
+    def recording(obs: np.ndarray) -> np.ndarray:
+        asked = policy(obs)
+        taken.append(asked)
+        return asked if shifted is None else shifted.moved(asked)
     env = env_fn()
     try:
         report = evaluate(env, recording, range(args.seed, args.seed + args.episodes))
