@@ -9,8 +9,8 @@ Three diagnostics of the layers below and at the learned one:
 - ``actions POLICY SCENARIO``: the mean, spread and extremes of each action a policy
   takes over seeded episodes (actions -1 .. 1, in the order xc RH RF LF LH, yc RH RF LF LH).
 - ``actions ... --front-shift M``: the same policy with its front toes' xc moved M metres
-  forward of what it asks (the env's xc range widened so that every other centre stays
-  where the policy puts it), and the episodes' outcome.
+  forward of what it asks (the env's xc range widened, by M or by ``--wide-by``, so that
+  every other centre stays where the policy puts it), and the episodes' outcome.
 
 Run: .venv/bin/python examples/gait_use.py torques runs/EVAL_FOLDER
      .venv/bin/python examples/gait_use.py actions policies/ramp_down_10_lateral.pt \\
@@ -120,7 +120,11 @@ def _actions(args: argparse.Namespace) -> int:
     shifted = None
     if args.front_shift:
         narrow = env_fn.config.xc_range
-        wide = (narrow[0] - abs(args.front_shift), narrow[1] + abs(args.front_shift))
+        extra = abs(args.front_shift) if args.wide_by is None else args.wide_by
+        if extra < abs(args.front_shift):
+            raise ConfigurationError(f"--wide-by {extra} m is less than the shift "
+                                     f"{args.front_shift} m")
+        wide = (narrow[0] - extra, narrow[1] + extra)
         env_fn = replace(env_fn, config=replace(env_fn.config, xc_range=wide))
         shifted = FrontShifted(policy, args.front_shift, narrow, wide)
 
@@ -165,6 +169,10 @@ def main(argv: list[str] | None = None) -> int:
     actions.add_argument("--start-jitter", type=float, default=0.21, help="s (default 0.21)")
     actions.add_argument("--front-shift", type=float, default=0.0, metavar="M",
                          help="move the front toes' xc M metres forward (default 0)")
+    actions.add_argument("--wide-by", type=float, default=None, metavar="M",
+                         help="with --front-shift: widen the env's xc range by M on each "
+                              "side (default: the shift); the centres are the same, only "
+                              "their float32 rounding differs")
     args = parser.parse_args(argv)
     try:
         if args.what == "torques":

@@ -127,3 +127,6 @@ def test_gait_use_front_shift_moves_only_the_front_toes(tmp_path, capsys):
                       "--front-shift", "0.03"]) == 0
     out = capsys.readouterr().out
     assert "actions over 1 episodes" in out and "reached the end in 0 / 1" in out
+    assert gait.main(["actions", str(policy), task, "--front-shift", "0.03",
+                      "--wide-by", "0.01"]) == 2
+    assert "--wide-by 0.01 m is less than the shift" in capsys.readouterr().err
