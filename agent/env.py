@@ -265,6 +265,7 @@ class LaelapsEnv(gym.Env):
         self._cos_ramp = math.cos(math.radians(cfg.ramp_angle_deg))
         self._pitch_limit = cfg.max_pitch + abs(math.radians(cfg.ramp_angle_deg))
         self._steps_per_action = max(1, round(cfg.agent_period / m.step_size))
+        self._start_steps = 0
         m.initialize()
         self._initial = m.snapshot()
         self._x0 = self._y0 = 0.0
@@ -277,6 +278,19 @@ class LaelapsEnv(gym.Env):
     def observation_names(self) -> tuple[str, ...]:
         """What each observation entry holds, in order (see :data:`OBSERVABLE`)."""
         return self.config.observe
+
+    @property
+    def start_count(self) -> int:
+        """How many distinct starts the start jitter draws from: 0 .. ``start_count - 1``
+        master steps of neutral trotting (1 without jitter).
+
+        Without ``randomize`` an episode of a deterministic policy depends on its start
+        alone, so this many episodes are all the task has; ``reset(options={"start_steps":
+        k})`` runs start k.
+        """
+        if self.config.start_jitter <= 0:
+            return 1
+        return round(self.config.start_jitter / self.master.step_size) + 1
 
     def centres(self, action: np.ndarray) -> np.ndarray:
         """Ellipse centres (m) for an action in [-1, 1]: ``xc1..4, yc1..4``."""
@@ -301,7 +315,7 @@ class LaelapsEnv(gym.Env):
     def _info(self, **extra: Any) -> dict[str, Any]:
         x, y = self._position()
         info = {"time": self.master.time - self._episode_start, "distance": self._progress,
-                "drift": y - self._y0, "x": x, "y": y}
+                "drift": y - self._y0, "x": x, "y": y, "start_steps": self._start_steps}
         for name, full in self._extra_info:
             info[name] = self.master.get(full)
         info.update(extra)
@@ -309,27 +323,47 @@ class LaelapsEnv(gym.Env):
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
-        """Restore the initial snapshot (no re-instantiation) and return (obs, info)."""
+        """Restore the initial snapshot (no re-instantiation) and return (obs, info).
+
+        ``options={"start_steps": k}`` starts after k master steps of neutral trotting
+        (0 <= k < :attr:`start_count`) instead of the seeded draw; ``info["start_steps"]``
+        says which start an episode had.
+        """
         super().reset(seed=seed)
         m = self.master
+        chosen = self._chosen_start(options)
         m.restore(self._initial)
         if self._randomize is not None:
             self._randomize(m, self.np_random)
+        n = 0
         if self.config.start_jitter > 0:
             self._set_action(np.zeros(8))
-            n = int(self.np_random.integers(0, round(self.config.start_jitter / m.step_size) + 1))
+            n = int(self.np_random.integers(0, self.start_count))
+            n = n if chosen is None else chosen
             try:
                 for _ in range(n):
                     m.step()
             except StepFailed as exc:
                 raise RuntimeError(f"LaelapsEnv.reset(): the plant failed during the "
                                    f"start jitter: {exc}") from exc
+        self._start_steps = n
         self._episode_start = m.time
         self._x0, self._y0 = self._position()
         self._progress, self._drift = 0.0, 0.0
         self._heading = abs(m.get(self._angle_names[2]))
         self._needs_reset = False
         return self._observe(), self._info()
+
+    def _chosen_start(self, options: dict | None) -> int | None:
+        """The ``start_steps`` of reset's options, checked (None: draw it)."""
+        if not options or options.get("start_steps") is None:
+            return None
+        k = options["start_steps"]
+        count = self.start_count
+        if isinstance(k, bool) or not isinstance(k, int | np.integer) or not 0 <= k < count:
+            raise ValueError(f"reset option start_steps must be an integer in 0..{count - 1} "
+                             f"(the start jitter's steps), got {k!r}")
+        return int(k)
 
     def step(self, action):
         """Hold the action for one agent period; return obs, reward, terminated, truncated, info."""

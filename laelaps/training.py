@@ -13,6 +13,7 @@ import argparse
 import json
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -147,7 +148,10 @@ def _add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("policy", metavar="POLICY",
                         help="trained actor (.pt), or 'baseline' for fixed ellipse centres")
     parser.add_argument("scenario", metavar="SCENARIO", help="scenario file of the task (TOML)")
-    parser.add_argument("--episodes", type=int, default=10, help="episodes (default 10)")
+    parser.add_argument("--episodes", type=episodes_arg, default=10, metavar="N|all",
+                        help="episodes (default 10); 'all': one from each start the start "
+                             "jitter can draw (211 at 0.21 s), the task's every episode, "
+                             "so the rate is exact")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode")
     parser.add_argument("--time-limit", type=float, default=None,
                         help="episode time limit, s (default: the scenario's [task] "
@@ -162,20 +166,45 @@ def _add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
                         help="folder that receives the result folder (default: runs/)")
 
 
+ALL = "all"
+
+
+def episodes_arg(text: str) -> int | str:
+    """``--episodes``: a whole number, or ``all`` (one episode from each distinct start)."""
+    if text.strip().lower() == ALL:
+        return ALL
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a whole number or 'all', got {text!r}") from None
+
+
+def start_count(scenario: Any, start_jitter: float) -> int:
+    """Distinct starts of a task: 0 .. the jitter's steps (as ``LaelapsEnv.start_count``)."""
+    return 1 if start_jitter <= 0 else round(start_jitter / scenario.step_size) + 1
+
+
 def evaluate_command(args: argparse.Namespace) -> int:
     """Evaluate a policy on seeded episodes; write evaluation.json; print the folder last."""
     folder, report = run_evaluation(args.policy, Path(args.scenario), args.episodes, args.seed,
                                     args.time_limit, args.start_jitter, Path(args.out),
                                     workers=args.workers)
     low, high = report["success_interval"]
+    if report.get("all_starts"):
+        spread = f"exact: all {report['episodes']} starts"
+    else:
+        spread = f"95% interval {low:.0%}-{high:.0%}"
+        if report.get("distinct_starts") not in (None, report["episodes"]):
+            spread += f"; {report['distinct_starts']} distinct starts"
     print(f"{report['policy_label']} on {Path(args.scenario).stem}: success "
-          f"{report['success_rate']:.0%} (95% interval {low:.0%}-{high:.0%}) over "
-          f"{report['episodes']} episodes, mean distance {report['mean_distance']:.3f} m")
+          f"{report['success_rate']:.0%} ({report['successes']}/{report['episodes']}, "
+          f"{spread}), mean distance {report['mean_distance']:.3f} m")
     print(folder.resolve())
     return 0
 
 
-def run_evaluation(policy_name: str, scenario_path: Path, episodes: int, seed: int = 0,
+def run_evaluation(policy_name: str, scenario_path: Path, episodes: int | str, seed: int = 0,
                    time_limit: float | None = None, start_jitter: float = 0.21,
                    out: Path = Path("runs"), workers: int = 1) -> tuple[Path, dict[str, Any]]:
     """Evaluate ``policy_name`` (a .pt file or ``"baseline"``); return (folder, report).
@@ -184,29 +213,40 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int, seed: i
     episode's signals. With ``workers`` > 1 the seeds are shared out over that many
     spawned processes, each with its own environment; an episode depends on its seed
     alone, so the report equals the serial one (but for the wall times).
+
+    ``episodes="all"`` runs one episode from each start the jitter can draw (seed
+    ``seed + k`` from start k): the start is all that tells the task's episodes apart,
+    so its success rate is the policy's exact rate on the task (``all_starts`` true in
+    the report). Seeded episodes draw their starts with replacement, and repeat some.
     """
     from .results import make_run_folder
 
-    check_evaluation_options(episodes, start_jitter, workers)
+    everyone = episodes == ALL
+    check_evaluation_options(1 if everyone else episodes, start_jitter, workers)
     scenario, env_fn = scenario_env(scenario_path, time_limit, start_jitter)
+    if everyone:
+        episodes = start_count(scenario, start_jitter)
     _, label = check_policy_fits(policy_name, env_fn.config)  # before any work
     folder = make_run_folder(out, f"evaluate-{scenario.name}")
     seeds = list(range(seed, seed + episodes))
+    starts = list(range(episodes)) if everyone else None
     workers = min(workers, episodes)
     if workers == 1:
-        report = evaluate_seeds(env_fn, policy_name, seeds, folder)
+        report = evaluate_seeds(env_fn, policy_name, seeds, folder, starts)
     else:
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
 
         chunks = [seeds[i::workers] for i in range(workers)]
+        start_chunks = [None if starts is None else starts[i::workers] for i in range(workers)]
         with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
-            parts = list(pool.map(evaluate_seeds, [env_fn] * workers,
-                                  [policy_name] * workers, chunks, [folder] * workers))
+            parts = list(pool.map(evaluate_seeds, [env_fn] * workers, [policy_name] * workers,
+                                  chunks, [folder] * workers, start_chunks))
         report = summarize(sorted((e for p in parts for e in p["episode"]),
                                   key=lambda e: e["seed"]))
     report.update(policy=label, policy_label=label, scenario=str(scenario_path.resolve()),
-                  time_limit=env_fn.config.time_limit, start_jitter=start_jitter)
+                  time_limit=env_fn.config.time_limit, start_jitter=start_jitter,
+                  all_starts=everyone)
     write_atomic(folder / "evaluation.json", json.dumps(report, indent=2) + "\n")
     return folder, report
 
@@ -221,13 +261,14 @@ def check_evaluation_options(episodes: int, start_jitter: float, workers: int) -
         raise CliError(f"--workers must be >= 1, got {workers}")
 
 
-def evaluate_seeds(env_fn: Any, policy_name: str, seeds: list[int],
-                    folder: Path) -> dict[str, Any]:
-    """One process's share of an evaluation: build the env and policy, run ``seeds``."""
+def evaluate_seeds(env_fn: Any, policy_name: str, seeds: list[int], folder: Path,
+                   starts: list[int] | None = None) -> dict[str, Any]:
+    """One process's share of an evaluation: build the env and policy, run ``seeds`` (from
+    ``starts``, when given)."""
     policy, _ = _policy(policy_name)
     env = env_fn()
     try:
-        return evaluate(env, policy, seeds, folder)
+        return evaluate(env, policy, seeds, folder, starts)
     finally:
         env.close()
 
@@ -259,7 +300,8 @@ def _policy(name: str):
     return load_policy(name), str(Path(name).resolve())
 
 
-def evaluate(env: Any, policy: Any, seeds: Any, folder: Path | None = None) -> dict[str, Any]:
+def evaluate(env: Any, policy: Any, seeds: Any, folder: Path | None = None,
+             starts: Sequence[int] | None = None) -> dict[str, Any]:
     """Run one deterministic episode per seed; return the evaluation report.
 
     Parameters
@@ -272,6 +314,9 @@ def evaluate(env: Any, policy: Any, seeds: Any, folder: Path | None = None) -> d
         One episode per seed.
     folder : Path, optional
         Where each episode's signals go, as ``episode-<seed>.npz`` (100 Hz).
+    starts : sequence of int, optional
+        The start (``reset`` option ``start_steps``) of each seed's episode; default: the
+        seeded draw.
     """
     master = env.master
     plant, ctrl = env.config.plant, env.config.controller
@@ -279,9 +324,14 @@ def evaluate(env: Any, policy: Any, seeds: Any, folder: Path | None = None) -> d
     rates = [f"{plant}.body.{n}" for n in ("wx", "wy", "wz")]
     rec = master.add_recorder(body + rates + [f"{ctrl}.*.torque"], decimation=10)
     episodes = []
-    for seed in seeds:
+    seeds = list(seeds)
+    starts = [None] * len(seeds) if starts is None else list(starts)
+    if len(starts) != len(seeds):
+        raise ValueError(f"evaluate: {len(starts)} starts for {len(seeds)} seeds")
+    for seed, start in zip(seeds, starts, strict=True):
         began = time.perf_counter()
-        obs, info = env.reset(seed=int(seed))
+        obs, info = env.reset(seed=int(seed), options={"start_steps": start})
+        start_steps = info.get("start_steps")
         rec.clear()
         rec.sample(master.time)
         total, done, info = 0.0, False, {}
@@ -294,7 +344,8 @@ def evaluate(env: Any, policy: Any, seeds: Any, folder: Path | None = None) -> d
             rec.to_npz(folder / f"episode-{int(seed)}.npz")
         torques = [v for k, v in a.items() if k.endswith(".torque")]
         episodes.append({
-            "seed": int(seed), "reward": total, "success": bool(info.get("success", False)),
+            "seed": int(seed), "start_steps": start_steps, "reward": total,
+            "success": bool(info.get("success", False)),
             "reason": info.get("reason"), "failure": info.get("failure"),
             "sim_time": info.get("time"),
             "distance": info.get("distance"), "drift": info.get("drift"),
@@ -313,8 +364,12 @@ def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
     """The evaluation report of a list of episode records (as :func:`evaluate` makes)."""
     n = len(episodes)
     wins = sum(bool(e["success"]) for e in episodes)
+    starts = [e.get("start_steps") for e in episodes]
     return {
         "episodes": n,
+        "successes": wins,
+        # episodes of one start are the same episode unless the task randomises more
+        "distinct_starts": None if None in starts else len(set(starts)),
         "success_rate": wins / n,
         "success_interval": list(wilson_interval(wins, n)),
         "mean_reward": float(np.mean([e["reward"] for e in episodes])),

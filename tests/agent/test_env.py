@@ -159,6 +159,21 @@ def test_start_jitter_gives_seeded_distinct_starts():
     assert info["time"] == pytest.approx(0.1)  # episode time counts from the jittered start
 
 
+def test_a_chosen_start_replays_the_seeded_draw_of_that_start():
+    env = make_env(start_jitter=0.2, lateral_speed=0.0)
+    assert env.start_count == 21                  # 0 .. 20 steps of 0.01 s
+    _, drawn = env.reset(seed=5)
+    _, chosen = env.reset(seed=9, options={"start_steps": drawn["start_steps"]})
+    assert chosen["start_steps"] == drawn["start_steps"] and chosen["x"] == drawn["x"]
+    _, first = env.reset(seed=5, options={"start_steps": 0})
+    assert first["x"] == 0.0 and first["start_steps"] == 0
+    assert env.reset(seed=5)[1] == drawn          # choosing left the seeded draw as it was
+    for bad in (21, -1, 2.0, True, "3"):
+        with pytest.raises(ValueError, match=r"start_steps must be an integer in 0\.\.20"):
+            env.reset(seed=5, options={"start_steps": bad})
+    assert make_env().start_count == 1            # no jitter: one start
+
+
 def test_observing_the_lateral_offset_counts_from_the_episode_start():
     env = make_env(observe=("yaw", "y"), start_jitter=0.2, lateral_speed=0.02)
     assert env.observation_names == ("yaw", "y") and env.observation_space.shape == (2,)

@@ -144,6 +144,34 @@ def test_evaluate_in_two_processes_gives_the_serial_report(tmp_path, capsys):
     assert main(["evaluate", "baseline", TASK, "--workers", "0"]) == 2
 
 
+def test_the_start_alone_tells_episodes_apart_and_all_runs_each_once(tmp_path, capsys):
+    # 0.002 s of jitter at 1 ms: starts 0, 1, 2; six seeds draw some of them twice
+    assert main(["evaluate", "baseline", TASK, "--episodes", "6", "--start-jitter", "0.002",
+                 "--time-limit", "0.3", "--out", str(tmp_path / "seeded")]) == 0
+    seeded = json.loads((last_line(capsys) / "evaluation.json").read_text())
+    by_start: dict[int, set] = {}
+    for e in seeded["episode"]:
+        by_start.setdefault(e["start_steps"], set()).add((e["reward"], e["final_x"]))
+    assert seeded["distinct_starts"] == len(by_start) < 6 and not seeded["all_starts"]
+    assert all(len(outcomes) == 1 for outcomes in by_start.values())  # same start, same run
+    assert main(["evaluate", "baseline", TASK, "--episodes", "all", "--start-jitter", "0.002",
+                 "--time-limit", "0.3", "--seed", "40", "--workers", "2",
+                 "--out", str(tmp_path / "all")]) == 0
+    out = capsys.readouterr().out
+    assert "exact: all 3 starts" in out
+    every = json.loads((Path(out.strip().splitlines()[-1]) / "evaluation.json").read_text())
+    assert every["all_starts"] and every["episodes"] == every["distinct_starts"] == 3
+    assert [(e["seed"], e["start_steps"]) for e in every["episode"]] == [(40, 0), (41, 1),
+                                                                          (42, 2)]
+    for e in every["episode"]:
+        if e["start_steps"] in by_start:
+            assert by_start[e["start_steps"]] == {(e["reward"], e["final_x"])}
+    with pytest.raises(SystemExit) as info:
+        main(["evaluate", "baseline", TASK, "--episodes", "most"])
+    assert info.value.code == 2
+    assert "expected a whole number or 'all', got 'most'" in capsys.readouterr().err
+
+
 LATERAL = str(ROOT / "scenarios" / "ramp_down_10_minimal_lateral.toml")
 """A shipped task whose [task] table observes the lateral offset and acts every 0.5 s."""
 
