@@ -45,6 +45,7 @@ from cosim.files import write_atomic
 
 from .cli import CliError, register
 from .rates import homogeneity, wilson_interval
+from .training import ALL, episodes_arg
 
 SNAPSHOT_PATTERN = re.compile(r"actor_step_(\d+)\.pt$")
 SELECTION_DIR = "selection"
@@ -55,7 +56,9 @@ CONFIRM_DIR = "confirm"
 def _add_select_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("run", metavar="RUN", help="training run folder (kept actors)")
     parser.add_argument("scenario", metavar="SCENARIO", help="scenario file of the task (TOML)")
-    parser.add_argument("--episodes", type=int, default=10, help="episodes per actor (default 10)")
+    parser.add_argument("--episodes", type=episodes_arg, default=10, metavar="N|all",
+                        help="episodes per actor (default 10); 'all': one from each start "
+                             "the start jitter can draw, the exact rate")
     parser.add_argument("--seed", type=int, default=100,
                         help="seed of the first episode (default 100, apart from the 0-9 "
                              "that results are reported on)")
@@ -77,8 +80,9 @@ def _add_select_arguments(parser: argparse.ArgumentParser) -> None:
                         help="then run the K first of the ranking on --confirm-episodes "
                              "fresh seeds and rank them again on those alone (default 0: no "
                              "second stage)")
-    parser.add_argument("--confirm-episodes", type=int, default=50, metavar="M",
-                        help="episodes per actor in the second stage (default 50)")
+    parser.add_argument("--confirm-episodes", type=episodes_arg, default=50, metavar="M|all",
+                        help="episodes per actor in the second stage (default 50); 'all': "
+                             "every start once, the leaders' exact rates")
     parser.add_argument("--confirm-seed", type=int, default=None, metavar="S",
                         help="seed of the second stage's first episode (default: the one "
                              "after the ranking's seeds)")
@@ -99,7 +103,10 @@ def score(report: dict[str, Any], drift_limit: float) -> dict[str, Any]:
     wins = [e for e in report["episode"] if e["success"]]
     on_target = [e for e in wins if e["drift"] is not None and abs(e["drift"]) <= drift_limit]
     drifts = [abs(e["drift"]) for e in wins if e["drift"] is not None]
-    low, high = wilson_interval(len(wins), report["episodes"])
+    if report.get("all_starts"):     # every episode of the task: the rate itself
+        low = high = len(wins) / report["episodes"]
+    else:
+        low, high = wilson_interval(len(wins), report["episodes"])
     return {"successes": len(wins), "on_target": len(on_target), "episodes": report["episodes"],
             "success_interval": [low, high], "mean_distance": report["mean_distance"],
             "max_drift": max(drifts) if drifts else None}
@@ -122,8 +129,9 @@ def _evaluate_actor(env_fn: Any, actor: str, seeds: list[int], folder: str,
 
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
-    report = evaluate_seeds(env_fn, actor, seeds, out)
-    report.update(policy=str(Path(actor).resolve()), **settings)
+    starts = settings.get("starts")
+    report = evaluate_seeds(env_fn, actor, seeds, out, starts)
+    report.update(policy=str(Path(actor).resolve()), all_starts=starts is not None, **settings)
     write_atomic(out / "evaluation.json", json.dumps(report, indent=2) + "\n")
     return report
 
@@ -181,62 +189,92 @@ def _evaluate_all(env_fn: Any, actors: list[tuple[int, Path]], root: Path,
 
 def select_command(args: argparse.Namespace) -> int:
     """Evaluate the run's kept actors, print and write their ranking."""
-    from .training import check_evaluation_options, check_policy_fits, scenario_env
+    from .training import check_evaluation_options, check_policy_fits, scenario_env, start_count
 
     run = Path(args.run)
     if not run.is_dir():
         raise CliError(f"no training run folder {run}")
-    check_evaluation_options(args.episodes, args.start_jitter, args.workers)
+    every, every_confirm = args.episodes == ALL, args.confirm_episodes == ALL
+    check_evaluation_options(1 if every else args.episodes, args.start_jitter, args.workers)
     if not args.drift_limit > 0:
         raise CliError(f"--drift-limit must be > 0 m, got {args.drift_limit}")
     if args.confirm < 0:
         raise CliError(f"--confirm must be >= 0 actors, got {args.confirm}")
-    if args.confirm and args.confirm_episodes < 1:
+    if args.confirm and not every_confirm and args.confirm_episodes < 1:
         raise CliError(f"--confirm-episodes must be >= 1, got {args.confirm_episodes}")
-    confirm_seed = (args.seed + args.episodes if args.confirm_seed is None
-                    else args.confirm_seed)
-    seeds = list(range(args.seed, args.seed + args.episodes))
-    confirm_seeds = list(range(confirm_seed, confirm_seed + args.confirm_episodes))
-    if args.confirm and set(seeds) & set(confirm_seeds):
-        raise CliError(f"--confirm-seed {confirm_seed}: the second stage's seeds "
-                       f"{confirm_seeds[0]}-{confirm_seeds[-1]} overlap the ranking's "
-                       f"{seeds[0]}-{seeds[-1]}; expected fresh seeds")
+    if args.confirm and every:
+        raise CliError("--confirm after --episodes all: the ranking's rates are already "
+                       "exact; expected a seeded first stage (--episodes N)")
     actors = kept_actors(run, args.from_step)
     if not actors:
         raise CliError(f"{run} holds no kept actors (actor_step_*.pt) from step "
                        f"{args.from_step} on: train with --keep-actors")
     scenario, env_fn = scenario_env(Path(args.scenario), args.time_limit, args.start_jitter)
+    count = start_count(scenario, args.start_jitter)
+    episodes = count if every else args.episodes
+    confirm_episodes = count if every_confirm else args.confirm_episodes
+    confirm_seed = args.seed + episodes if args.confirm_seed is None else args.confirm_seed
+    seeds = list(range(args.seed, args.seed + episodes))
+    confirm_seeds = list(range(confirm_seed, confirm_seed + confirm_episodes))
+    if args.confirm and not every_confirm and set(seeds) & set(confirm_seeds):
+        raise CliError(f"--confirm-seed {confirm_seed}: the second stage's seeds "
+                       f"{confirm_seeds[0]}-{confirm_seeds[-1]} overlap the ranking's "
+                       f"{seeds[0]}-{seeds[-1]}; expected fresh seeds")
     for _, path in actors:
         check_policy_fits(str(path), env_fn.config)
     settings = {"scenario": str(Path(args.scenario).resolve()), "seeds": seeds,
                 "time_limit": env_fn.config.time_limit, "start_jitter": args.start_jitter}
+    settings["starts"] = list(range(count)) if every else None   # None: seeded draws
     # the task as run (agent period, observation, weights, ...): an edited [task] table
     # must not reuse evaluations made under the old one; JSON types, as the cache holds
     settings["task"] = json.loads(json.dumps(asdict(env_fn.config)))
-    reports = _evaluate_all(env_fn, actors, run / SELECTION_DIR, settings, args.workers)
-    rows = _ranking(actors, reports, args.drift_limit, args.rank_by)
-    test = homogeneity(rows)
+    first = _evaluate_all(env_fn, actors, run / SELECTION_DIR, settings, args.workers)
+    rows = _ranking(actors, first, args.drift_limit, args.rank_by)
+    test = None if every else homogeneity(rows)   # exact rates: no chance to test for
     table = {**settings, "drift_limit": args.drift_limit, "rank_by": args.rank_by,
              "ranking": rows, "homogeneity": test}
-    print(f"{scenario.name}: {len(rows)} actors, {args.episodes} episodes each (seeds "
-          f"{seeds[0]}-{seeds[-1]}), best first")
+    print(f"{scenario.name}: {len(rows)} actors, {_stage_words(every, seeds)}, best first")
     _print_table(rows, test)
     write_atomic(run / SELECTION_FILE, json.dumps(table, indent=2) + "\n")  # before stage 2
     if args.confirm:
         leaders = [(r["step"], Path(r["actor"])) for r in rows[:args.confirm]]
-        second = {**settings, "seeds": confirm_seeds}
+        second = {**settings, "seeds": confirm_seeds,
+                  "starts": list(range(count)) if every_confirm else None}
         reports = _evaluate_all(env_fn, leaders, run / SELECTION_DIR / CONFIRM_DIR, second,
                                 args.workers)
         again = _ranking(leaders, reports, args.drift_limit, args.rank_by)
-        table["confirmation"] = {"seeds": confirm_seeds, "ranking": again,
-                                 "homogeneity": homogeneity(again), "chosen": again[0]}
-        print(f"second stage: the {len(again)} first, {args.confirm_episodes} fresh episodes "
-              f"each (seeds {confirm_seeds[0]}-{confirm_seeds[-1]}), ranked on these alone")
+        table["confirmation"] = {"seeds": confirm_seeds, "all_starts": every_confirm,
+                                 "ranking": again,
+                                 "homogeneity": None if every_confirm else homogeneity(again),
+                                 "chosen": again[0]}
+        if not every_confirm:
+            repeats = _repeated_starts(first[rows[0]["step"]], reports[again[0]["step"]])
+            table["confirmation"]["repeated_starts"] = repeats
+        print(f"second stage: the {len(again)} first, {_stage_words(every_confirm, confirm_seeds)}"
+              f", ranked on these alone")
+        if not every_confirm and repeats is not None:
+            print(f"  {repeats} of its {confirm_episodes} episodes start where one of the "
+                  f"ranking's did (the same episode: --confirm-episodes all avoids this)")
         _print_table(again, table["confirmation"]["homogeneity"])
         print(f"chosen: step {again[0]['step']} ({again[0]['actor']})")
         write_atomic(run / SELECTION_FILE, json.dumps(table, indent=2) + "\n")
     print((run / SELECTION_FILE).resolve())
     return 0
+
+
+def _stage_words(every: bool, seeds: list[int]) -> str:
+    if every:
+        return f"all {len(seeds)} starts each (exact rates)"
+    return f"{len(seeds)} episodes each (seeds {seeds[0]}-{seeds[-1]})"
+
+
+def _repeated_starts(ranked: dict[str, Any], confirming: dict[str, Any]) -> int | None:
+    """How many of ``confirming``'s episodes start where one of ``ranked``'s did: without
+    more randomisation than the start, those are episodes the ranking already ran."""
+    seen = {e.get("start_steps") for e in ranked["episode"]}
+    if None in seen:
+        return None     # a report made before episodes recorded their start
+    return sum(e.get("start_steps") in seen for e in confirming["episode"])
 
 
 def _ranking(actors: list[tuple[int, Path]], reports: dict[int, dict[str, Any]],

@@ -112,3 +112,31 @@ def test_confirm_refuses_seeds_that_overlap_the_ranking(tmp_path, capsys):
     assert "--confirm must be >= 0" in capsys.readouterr().err
     assert main(["select", str(run), TASK, "--confirm", "1", "--confirm-episodes", "0"]) == 2
     assert "--confirm-episodes must be >= 1, got 0" in capsys.readouterr().err
+
+
+def test_confirm_on_every_start_gives_exact_rates(tmp_path, capsys):
+    run = tmp_path / "run"
+    run.mkdir()
+    torch.manual_seed(2)
+    for step in (500, 1000):
+        export_policy(Actor(6, 8, (8, 8)), run / f"actor_step_{step:06d}.pt", {"step": step})
+    # 0.002 s of jitter at 1 ms: three starts; six seeded episodes repeat some of them
+    args = ["select", str(run), TASK, "--episodes", "6", "--time-limit", "0.3",
+            "--start-jitter", "0.002", "--confirm", "2"]
+    assert main(args + ["--confirm-episodes", "4"]) == 0
+    seeded = json.loads((run / "selection.json").read_text())["confirmation"]
+    assert not seeded["all_starts"] and seeded["repeated_starts"] == 4  # all 3 seen already
+    assert "4 of its 4 episodes start where one of the ranking's did" in capsys.readouterr().out
+    assert main(args + ["--confirm-episodes", "all"]) == 0
+    exact = json.loads((run / "selection.json").read_text())["confirmation"]
+    assert exact["all_starts"] and exact["seeds"] == [106, 107, 108]
+    assert exact["homogeneity"] is None and "repeated_starts" not in exact
+    for row in exact["ranking"]:
+        report = json.loads((run / "selection" / "confirm" / Path(row["actor"]).stem
+                             / "evaluation.json").read_text())
+        assert [e["start_steps"] for e in report["episode"]] == [0, 1, 2]
+        low, high = row["success_interval"]
+        assert low == high == row["successes"] / 3       # the rate itself, no interval
+    assert "all 3 starts each (exact rates)" in capsys.readouterr().out
+    assert main(["select", str(run), TASK, "--episodes", "all", "--confirm", "1"]) == 2
+    assert "--confirm after --episodes all" in capsys.readouterr().err
