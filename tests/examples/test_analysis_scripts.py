@@ -1,4 +1,4 @@
-"""examples/failure_onset.py, average_actors.py and ensemble_actors.py on small known inputs."""
+"""The analysis scripts under examples/ on small known inputs."""
 
 from __future__ import annotations
 
@@ -130,3 +130,40 @@ def test_gait_use_front_shift_moves_only_the_front_toes(tmp_path, capsys):
     assert gait.main(["actions", str(policy), task, "--front-shift", "0.03",
                       "--wide-by", "0.01"]) == 2
     assert "--wide-by 0.01 m is less than the shift" in capsys.readouterr().err
+
+
+def _start_report(path: Path, outcomes: dict[int, tuple[bool, str, float, float]],
+                  exact: bool, repeat: int | None = None) -> Path:
+    """An evaluation.json with one episode per (start: success, reason, end time, drift)."""
+    episodes = [{"seed": 10 + s, "start_steps": s, "success": ok, "reason": why,
+                 "sim_time": t, "drift": d} for s, (ok, why, t, d) in outcomes.items()]
+    if repeat is not None:
+        episodes.append({**episodes[repeat], "seed": 99})
+    path.mkdir()
+    (path / "evaluation.json").write_text(json.dumps(
+        {"policy": f"/p/{path.name}.pt", "all_starts": exact, "episode": episodes}))
+    return path
+
+
+def test_start_outcomes_counts_per_start_and_shared_failures(tmp_path, capsys):
+    outcomes = _load("start_outcomes")
+    goal = (True, "goal", 14.0, 0.01)
+    a = _start_report(tmp_path / "a", {0: goal, 1: (False, "yaw", 3.0, 0.0),
+                                       2: (False, "roll", 12.0, 0.0), 3: (True, "goal", 15, 0.2)},
+                      exact=True)
+    b = _start_report(tmp_path / "b", {0: (False, "yaw", 1.0, 0.0), 1: (False, "yaw", 6.0, 0.1),
+                                       2: goal, 3: goal}, exact=False, repeat=1)
+    assert outcomes.main([str(a), str(b / "evaluation.json")]) == 0
+    out = capsys.readouterr().out
+    assert "a.pt" in out and "exact: every start" in out
+    assert "reached the end 2/4 (0.500), 1 within 0.05 m; failures: 1 yaw, 1 roll" in out
+    assert "failures by end time (s; <2, <5, <10, <15, <20, later): [0, 1, 0, 1, 0, 0]" in out
+    assert "seeded: 5 episodes, 4 distinct starts" in out     # the repeated start counts once
+    assert "failures: 2 yaw" in out
+    # a fails from 1, 2; b from 0, 1: one shared; independent: 2 * 2 / 4 = 1.0
+    assert "both fail from 1 of 4 starts (independent failures would share 1.0)" in out
+    (tmp_path / "old").mkdir()
+    (tmp_path / "old" / "evaluation.json").write_text(json.dumps(
+        {"episode": [{"seed": 1, "success": True}]}))
+    with pytest.raises(SystemExit, match="do not record start_steps"):
+        outcomes.main([str(tmp_path / "old")])
