@@ -23,11 +23,17 @@ counts are left out of it, since they are what made the leaders leaders (the win
 bias); with few leaders and many episodes the chosen actor's second count is close to a
 fair measure of its rate.
 
+``--episodes all`` or ``--confirm-episodes all`` runs every start the start jitter can
+draw once instead (seed k from start k): without other randomisation those are all the
+task's episodes, so the rates are exact and need neither interval nor test.
+
 Each actor's evaluation goes to ``RUN/selection/actor_step_NNNNNN/evaluation.json``; an
 actor that already has one there (with the same seeds and settings) is not run again, so
 ``select`` can be repeated while the run goes on; the second stage's go under
-``RUN/selection/confirm/``. The ranking (and the second stage's, with the chosen actor) is
-printed and written to ``RUN/selection.json``.
+``RUN/selection/confirm/``, the exact ones under ``RUN/selection/exact/``. An evaluation
+made with other settings is renamed to ``<folder>.replaced-<k>`` before it is redone.
+The ranking (and the second stage's, with the chosen actor) is printed and written to
+``RUN/selection.json``.
 """
 
 from __future__ import annotations
@@ -51,6 +57,7 @@ SNAPSHOT_PATTERN = re.compile(r"actor_step_(\d+)\.pt$")
 SELECTION_DIR = "selection"
 SELECTION_FILE = "selection.json"
 CONFIRM_DIR = "confirm"
+EXACT_DIR = "exact"
 
 
 def _add_select_arguments(parser: argparse.ArgumentParser) -> None:
@@ -127,13 +134,25 @@ def _evaluate_actor(env_fn: Any, actor: str, seeds: list[int], folder: str,
                     settings: dict[str, Any]) -> dict[str, Any]:
     from .training import evaluate_seeds
 
-    out = Path(folder)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _set_aside(Path(folder))
+    out.mkdir(parents=True)
     starts = settings.get("starts")
     report = evaluate_seeds(env_fn, actor, seeds, out, starts)
     report.update(policy=str(Path(actor).resolve()), all_starts=starts is not None, **settings)
     write_atomic(out / "evaluation.json", json.dumps(report, indent=2) + "\n")
     return report
+
+
+def _set_aside(folder: Path) -> Path:
+    """Rename a non-empty ``folder`` (an evaluation made with other settings) to
+    ``<name>.replaced-<k>`` so that a new one never mixes with its episode files nor
+    destroys them; return ``folder``, now free."""
+    if folder.exists() and any(folder.iterdir()):
+        k = 1
+        while folder.with_name(f"{folder.name}.replaced-{k}").exists():
+            k += 1
+        folder.rename(folder.with_name(f"{folder.name}.replaced-{k}"))
+    return folder
 
 
 def _cached(folder: Path, settings: dict[str, Any]) -> dict[str, Any] | None:
@@ -205,6 +224,9 @@ def select_command(args: argparse.Namespace) -> int:
     if args.confirm and every:
         raise CliError("--confirm after --episodes all: the ranking's rates are already "
                        "exact; expected a seeded first stage (--episodes N)")
+    if args.confirm and every_confirm and args.confirm_seed is not None:
+        raise CliError("--confirm-seed with --confirm-episodes all: every start runs once "
+                       "(seed k from start k), so there are no seeds to choose")
     actors = kept_actors(run, args.from_step)
     if not actors:
         raise CliError(f"{run} holds no kept actors (actor_step_*.pt) from step "
@@ -214,8 +236,11 @@ def select_command(args: argparse.Namespace) -> int:
     episodes = count if every else args.episodes
     confirm_episodes = count if every_confirm else args.confirm_episodes
     confirm_seed = args.seed + episodes if args.confirm_seed is None else args.confirm_seed
-    seeds = list(range(args.seed, args.seed + episodes))
-    confirm_seeds = list(range(confirm_seed, confirm_seed + confirm_episodes))
+    # every start once: seed k from start k, whatever --seed, so that the exact
+    # evaluation of an actor is one, in RUN/selection/exact/, for both stages
+    seeds = list(range(count)) if every else list(range(args.seed, args.seed + episodes))
+    confirm_seeds = (list(range(count)) if every_confirm
+                     else list(range(confirm_seed, confirm_seed + confirm_episodes)))
     if args.confirm and not every_confirm and set(seeds) & set(confirm_seeds):
         raise CliError(f"--confirm-seed {confirm_seed}: the second stage's seeds "
                        f"{confirm_seeds[0]}-{confirm_seeds[-1]} overlap the ranking's "
@@ -228,7 +253,8 @@ def select_command(args: argparse.Namespace) -> int:
     # the task as run (agent period, observation, weights, ...): an edited [task] table
     # must not reuse evaluations made under the old one; JSON types, as the cache holds
     settings["task"] = json.loads(json.dumps(asdict(env_fn.config)))
-    first = _evaluate_all(env_fn, actors, run / SELECTION_DIR, settings, args.workers)
+    first = _evaluate_all(env_fn, actors, run / SELECTION_DIR / (EXACT_DIR if every else ""),
+                          settings, args.workers)
     rows = _ranking(actors, first, args.drift_limit, args.rank_by)
     test = None if every else homogeneity(rows)   # exact rates: no chance to test for
     table = {**settings, "drift_limit": args.drift_limit, "rank_by": args.rank_by,
@@ -240,7 +266,8 @@ def select_command(args: argparse.Namespace) -> int:
         leaders = [(r["step"], Path(r["actor"])) for r in rows[:args.confirm]]
         second = {**settings, "seeds": confirm_seeds,
                   "starts": list(range(count)) if every_confirm else None}
-        reports = _evaluate_all(env_fn, leaders, run / SELECTION_DIR / CONFIRM_DIR, second,
+        stage = EXACT_DIR if every_confirm else CONFIRM_DIR
+        reports = _evaluate_all(env_fn, leaders, run / SELECTION_DIR / stage, second,
                                 args.workers)
         again = _ranking(leaders, reports, args.drift_limit, args.rank_by)
         table["confirmation"] = {"seeds": confirm_seeds, "all_starts": every_confirm,

@@ -66,6 +66,11 @@ def test_select_ranks_kept_actors_and_reuses_their_evaluations(tmp_path, capsys)
     assert done.stat().st_mtime_ns != first
     assert main(args[:-2] + ["--time-limit", "0.6"]) == 0
     assert done.stat().st_mtime_ns != first           # other settings: evaluated again
+    def set_aside(k):                                 # the earlier ones, kept
+        return json.loads((done.parent.with_name(f"actor_step_000500.replaced-{k}")
+                           / "evaluation.json").read_text())
+    assert set_aside(1)["task"]["w_heading"] == 1.0
+    assert set_aside(2)["time_limit"] == 0.5 and set_aside(2)["task"]["w_heading"] == 0.0
     capsys.readouterr()
 
 
@@ -129,10 +134,10 @@ def test_confirm_on_every_start_gives_exact_rates(tmp_path, capsys):
     assert "4 of its 4 episodes start where one of the ranking's did" in capsys.readouterr().out
     assert main(args + ["--confirm-episodes", "all"]) == 0
     exact = json.loads((run / "selection.json").read_text())["confirmation"]
-    assert exact["all_starts"] and exact["seeds"] == [106, 107, 108]
+    assert exact["all_starts"] and exact["seeds"] == [0, 1, 2]   # seed k from start k
     assert exact["homogeneity"] is None and "repeated_starts" not in exact
     for row in exact["ranking"]:
-        report = json.loads((run / "selection" / "confirm" / Path(row["actor"]).stem
+        report = json.loads((run / "selection" / "exact" / Path(row["actor"]).stem
                              / "evaluation.json").read_text())
         assert [e["start_steps"] for e in report["episode"]] == [0, 1, 2]
         low, high = row["success_interval"]
@@ -140,3 +145,13 @@ def test_confirm_on_every_start_gives_exact_rates(tmp_path, capsys):
     assert "all 3 starts each (exact rates)" in capsys.readouterr().out
     assert main(["select", str(run), TASK, "--episodes", "all", "--confirm", "1"]) == 2
     assert "--confirm after --episodes all" in capsys.readouterr().err
+    assert main(args + ["--confirm-episodes", "all", "--confirm-seed", "50"]) == 2
+    assert "no seeds to choose" in capsys.readouterr().err
+    # an exact first stage finds the exact evaluations the second stage made
+    exact_file = run / "selection" / "exact" / "actor_step_000500" / "evaluation.json"
+    before = exact_file.stat().st_mtime_ns
+    assert main(["select", str(run), TASK, "--episodes", "all", "--time-limit", "0.3",
+                 "--start-jitter", "0.002"]) == 0
+    assert exact_file.stat().st_mtime_ns == before
+    table = json.loads((run / "selection.json").read_text())
+    assert table["homogeneity"] is None and table["starts"] == [0, 1, 2]
