@@ -51,6 +51,21 @@ def register(name: str, help: str, add_arguments: Callable[[argparse.ArgumentPar
     COMMANDS[name] = Command(help, add_arguments, handler)
 
 
+#: ``--episodes all``: one episode from each start the task's start jitter can draw.
+ALL = "all"
+
+
+def episodes_arg(text: str) -> int | str:
+    """``--episodes``: a whole number, or ``all`` (one episode from each distinct start)."""
+    if text.strip().lower() == ALL:
+        return ALL
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a whole number or 'all', got {text!r}") from None
+
+
 # ---------------------------------------------------------------------- run / demo
 def _seconds(text: str) -> float:
     try:

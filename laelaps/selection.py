@@ -49,9 +49,8 @@ from typing import Any
 
 from cosim.files import write_atomic
 
-from .cli import CliError, register
+from .cli import ALL, CliError, episodes_arg, register
 from .rates import homogeneity, wilson_interval
-from .training import ALL, episodes_arg
 
 SNAPSHOT_PATTERN = re.compile(r"actor_step_(\d+)\.pt$")
 SELECTION_DIR = "selection"

@@ -22,7 +22,7 @@ import numpy as np
 
 from cosim.files import write_atomic
 
-from .cli import CliError, register
+from .cli import ALL, CliError, episodes_arg, register
 from .rates import wilson_interval
 
 TRAIN_OUT = "runs"
@@ -164,20 +164,6 @@ def _add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
                              "depends on its seed only, so the report is the same")
     parser.add_argument("--out", metavar="DIR", default="runs",
                         help="folder that receives the result folder (default: runs/)")
-
-
-ALL = "all"
-
-
-def episodes_arg(text: str) -> int | str:
-    """``--episodes``: a whole number, or ``all`` (one episode from each distinct start)."""
-    if text.strip().lower() == ALL:
-        return ALL
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected a whole number or 'all', got {text!r}") from None
 
 
 def start_count(scenario: Any, start_jitter: float) -> int:
