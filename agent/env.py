@@ -37,6 +37,12 @@ _ANGLES = ("roll", "pitch", "yaw")
 DEFAULT_SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "ramp_up_10.toml"
 
 
+def start_count(start_jitter: float, step_size: float) -> int:
+    """Distinct starts of a task: 0 .. ``start_jitter / step_size`` master steps of neutral
+    trotting (1 without jitter). ``start_jitter`` and ``step_size`` in s."""
+    return 1 if start_jitter <= 0 else round(start_jitter / step_size) + 1
+
+
 @dataclass(frozen=True)
 class EnvConfig:
     """Settings of the slope-trotting task (reference implementation's defaults).
@@ -288,9 +294,7 @@ class LaelapsEnv(gym.Env):
         alone, so this many episodes are all the task has; ``reset(options={"start_steps":
         k})`` runs start k.
         """
-        if self.config.start_jitter <= 0:
-            return 1
-        return round(self.config.start_jitter / self.master.step_size) + 1
+        return start_count(self.config.start_jitter, self.master.step_size)
 
     def centres(self, action: np.ndarray) -> np.ndarray:
         """Ellipse centres (m) for an action in [-1, 1]: ``xc1..4, yc1..4``."""

@@ -134,7 +134,7 @@ def _evaluate_actor(env_fn: Any, actor: str, seeds: list[int], folder: str,
     from .training import evaluate_seeds
 
     out = _set_aside(Path(folder))
-    out.mkdir(parents=True)
+    out.mkdir(parents=True, exist_ok=True)     # an empty one may be left
     starts = settings.get("starts")
     report = evaluate_seeds(env_fn, actor, seeds, out, starts)
     report.update(policy=str(Path(actor).resolve()), all_starts=starts is not None, **settings)

@@ -167,8 +167,10 @@ def _add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def start_count(scenario: Any, start_jitter: float) -> int:
-    """Distinct starts of a task: 0 .. the jitter's steps (as ``LaelapsEnv.start_count``)."""
-    return 1 if start_jitter <= 0 else round(start_jitter / scenario.step_size) + 1
+    """Distinct starts of the scenario's task at ``start_jitter`` s (``agent.env.start_count``)."""
+    from agent.env import start_count as count
+
+    return count(start_jitter, scenario.step_size)
 
 
 def evaluate_command(args: argparse.Namespace) -> int:
