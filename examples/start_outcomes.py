@@ -62,8 +62,7 @@ def outcome(record: dict[str, Any], drift_limit: float) -> dict[str, Any]:
     return {"starts": len(runs), "successes": len(wins),
             "on_target": sum(e["drift"] is not None and abs(e["drift"]) <= drift_limit
                              for e in wins),
-            "reasons": Counter(str(e.get("reason")) for e in fails), "end_times": times,
-            "failed": {s for s, e in record["by_start"].items() if not e["success"]}}
+            "reasons": Counter(str(e.get("reason")) for e in fails), "end_times": times}
 
 
 def shared_failures(a: dict[str, Any], b: dict[str, Any]) -> tuple[int, float, int]:

@@ -16,6 +16,16 @@ ROOT = Path(__file__).resolve().parents[2]
 TASK = str(ROOT / "scenarios" / "ramp_up_10_minimal.toml")
 
 
+def _kept_run(tmp_path: Path, seed: int, steps: tuple[int, ...]) -> Path:
+    """A run folder holding tiny random kept actors at ``steps``."""
+    run = tmp_path / "run"
+    run.mkdir()
+    torch.manual_seed(seed)
+    for step in steps:
+        export_policy(Actor(6, 8, (8, 8)), run / f"actor_step_{step:06d}.pt", {"step": step})
+    return run
+
+
 def _episode(success, drift, distance):
     return {"success": success, "drift": drift, "distance": distance}
 
@@ -35,11 +45,7 @@ def test_score_counts_successes_within_the_drift_limit():
 
 
 def test_select_ranks_kept_actors_and_reuses_their_evaluations(tmp_path, capsys):
-    run = tmp_path / "run"
-    run.mkdir()
-    torch.manual_seed(0)
-    for step in (500, 1000):
-        export_policy(Actor(6, 8, (8, 8)), run / f"actor_step_{step:06d}.pt", {"step": step})
+    run = _kept_run(tmp_path, 0, (500, 1000))
     args = ["select", str(run), TASK, "--episodes", "1", "--time-limit", "0.5"]
     assert main(args) == 0
     table = json.loads((run / "selection.json").read_text())
@@ -82,11 +88,7 @@ def test_select_refuses_a_run_without_kept_actors(tmp_path, capsys):
 
 
 def test_confirm_ranks_the_leaders_again_on_fresh_seeds_alone(tmp_path, capsys):
-    run = tmp_path / "run"
-    run.mkdir()
-    torch.manual_seed(1)
-    for step in (500, 1000, 1500):
-        export_policy(Actor(6, 8, (8, 8)), run / f"actor_step_{step:06d}.pt", {"step": step})
+    run = _kept_run(tmp_path, 1, (500, 1000, 1500))
     args = ["select", str(run), TASK, "--episodes", "1", "--time-limit", "0.3",
             "--confirm", "2", "--confirm-episodes", "2", "--rank-by", "end"]
     assert main(args) == 0
@@ -120,11 +122,7 @@ def test_confirm_refuses_seeds_that_overlap_the_ranking(tmp_path, capsys):
 
 
 def test_confirm_on_every_start_gives_exact_rates(tmp_path, capsys):
-    run = tmp_path / "run"
-    run.mkdir()
-    torch.manual_seed(2)
-    for step in (500, 1000):
-        export_policy(Actor(6, 8, (8, 8)), run / f"actor_step_{step:06d}.pt", {"step": step})
+    run = _kept_run(tmp_path, 2, (500, 1000))
     # 0.002 s of jitter at 1 ms: three starts; six seeded episodes repeat some of them
     args = ["select", str(run), TASK, "--episodes", "6", "--time-limit", "0.3",
             "--start-jitter", "0.002", "--confirm", "2"]
