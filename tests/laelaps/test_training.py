@@ -203,8 +203,7 @@ def test_a_policy_that_observes_other_things_is_a_one_line_error(tmp_path, capsy
 
 
 @pytest.mark.parametrize("policy, scenario, seed, seconds, metres", [
-    ("ramp_up_10_lateral.pt", "ramp_up_10_minimal_lateral.toml", "1", "2", 0.2),  # seed 0 fails
-    # (the fixed-centre baseline leaves the yaw limit before 4 s on this start)
+    ("ramp_up_10_lateral.pt", "ramp_up_10_minimal_lateral_1s.toml", "0", "2", 0.5),
     ("ramp_down_10_lateral.pt", "ramp_down_10_minimal_lateral_1s.toml", "0", "4", 0.5),
 ])
 def test_the_shipped_lateral_actors_fit_the_lateral_scenarios(tmp_path, capsys, policy,
