@@ -88,6 +88,15 @@ def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
                              "the run's own unless given)")
     parser.add_argument("--keep-actors", action="store_true",
                         help="also keep the actor of every evaluation (actor_step_NNNNNN.pt)")
+    parser.add_argument("--buffer-size", type=int, default=None, metavar="N",
+                        help="replay buffer capacity, transitions (default 10000, the "
+                             "paper's; with --resume: the run's own unless given)")
+    parser.add_argument("--batch-size", type=int, default=None, metavar="N",
+                        help="mini-batch of each gradient step (default 128, the paper's; "
+                             "with --resume: the run's own unless given)")
+    parser.add_argument("--updates-per-step", type=int, default=None, metavar="N",
+                        help="gradient steps per agent step (default 1, the paper's; with "
+                             "--resume: the run's own unless given)")
 
 
 def train_command(args: argparse.Namespace) -> int:
@@ -102,6 +111,10 @@ def train_command(args: argparse.Namespace) -> int:
         raise CliError(f"--actor-delay must be >= 0 gradient steps, got {args.actor_delay}")
     if args.noise_sigma is not None and not args.noise_sigma >= 0:
         raise CliError(f"--noise-sigma must be >= 0, got {args.noise_sigma}")
+    for option, value in (("--buffer-size", args.buffer_size), ("--batch-size", args.batch_size),
+                          ("--updates-per-step", args.updates_per_step)):
+        if value is not None and value < 1:
+            raise CliError(f"{option} must be >= 1, got {value}")
     if args.init_policy is not None and not Path(args.init_policy).is_file():
         raise CliError(f"--init-policy: no policy file {args.init_policy}")
     if args.init_checkpoint is not None:
@@ -114,28 +127,34 @@ def train_command(args: argparse.Namespace) -> int:
     scenario, env_fn = scenario_env(path, args.time_limit, args.start_jitter)
     out = Path(args.out) if args.out else Path(TRAIN_OUT) / f"train-{scenario.name}"
     base = TrainConfig()
-    sigma = args.noise_sigma
-    if sigma is None:
-        sigma = _run_noise_sigma(out) if args.resume else None
-        sigma = base.ddpg.ou_sigma if sigma is None else sigma
+    given = {"ou_sigma": args.noise_sigma, "buffer_size": args.buffer_size,
+             "batch_size": args.batch_size, "updates_per_step": args.updates_per_step}
+    run_own = _run_ddpg_settings(out) if args.resume else {}
+    settings = {name: value if value is not None else run_own.get(name, getattr(base.ddpg, name))
+                for name, value in given.items()}
+    if settings["batch_size"] > settings["buffer_size"]:
+        raise CliError(f"--batch-size {settings['batch_size']} exceeds the replay buffer "
+                       f"({settings['buffer_size']} transitions)")
     config = replace(base, keep_actors=args.keep_actors, total_steps=args.steps or base.total_steps,
                      eval_interval=args.eval_interval or base.eval_interval,
                      parallel_eval=not args.serial, init_policy=args.init_policy,
                      init_checkpoint=args.init_checkpoint,
                      ddpg=replace(base.ddpg, seed=args.seed, actor_delay=args.actor_delay,
-                                  ou_sigma=sigma))
+                                  **settings))
     result = train(env_fn, config, out, resume=args.resume)
     print(f"trained {scenario.name}: best evaluation reward {result_best(result)}")
     print(out.resolve())
     return 0
 
 
-def _run_noise_sigma(out: Path) -> float | None:
-    """The exploration noise of the run in ``out`` (its config.json), None if unreadable."""
+def _run_ddpg_settings(out: Path) -> dict[str, Any]:
+    """The run's own noise, replay and update settings (``out``/config.json); {} if unreadable."""
+    types = {"ou_sigma": float, "buffer_size": int, "batch_size": int, "updates_per_step": int}
     try:
-        return float(json.loads((out / "config.json").read_text())["ddpg"]["ou_sigma"])
+        ddpg = json.loads((out / "config.json").read_text())["ddpg"]
+        return {name: kind(ddpg[name]) for name, kind in types.items() if name in ddpg}
     except (OSError, ValueError, KeyError, TypeError):
-        return None
+        return {}
 
 
 def result_best(result: Any) -> str:

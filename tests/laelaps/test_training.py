@@ -115,7 +115,30 @@ def test_train_refines_the_shipped_policy(tmp_path, capsys):
     assert (out / "actor_step_000002.pt").is_file()
 
 
+def test_train_takes_replay_and_update_settings_and_keeps_them_on_resume(tmp_path, capsys):
+    out = tmp_path / "utd"
+    first = ["train", TASK, "--steps", "1", "--eval-interval", "1", "--serial", "--time-limit",
+             "1", "--buffer-size", "500", "--batch-size", "64", "--updates-per-step", "3",
+             "--out", str(out)]
+    assert main(first) == 0
+    ddpg = json.loads((out / "config.json").read_text())["ddpg"]
+    assert (ddpg["buffer_size"], ddpg["batch_size"], ddpg["updates_per_step"]) == (500, 64, 3)
+    resume = ["train", TASK, "--steps", "2", "--eval-interval", "1", "--serial", "--time-limit",
+              "1", "--out", str(out), "--resume"]
+    assert main(resume) == 0                    # not given again: the run's own settings
+    ddpg = json.loads((out / "config.json").read_text())["ddpg"]
+    assert (ddpg["buffer_size"], ddpg["batch_size"], ddpg["updates_per_step"]) == (500, 64, 3)
+    capsys.readouterr()
+    assert main([*resume[:-1], "--buffer-size", "600", "--resume", "--steps", "3"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "buffer_size" in err[0]
+
+
 @pytest.mark.parametrize("args, match", [
+    (["--buffer-size", "0"], "--buffer-size must be >= 1, got 0"),
+    (["--batch-size", "-3"], "--batch-size must be >= 1, got -3"),
+    (["--updates-per-step", "0"], "--updates-per-step must be >= 1, got 0"),
+    (["--buffer-size", "100"], "--batch-size 128 exceeds the replay buffer (100 transitions)"),
     (["--init-policy", "no/such.pt"], "--init-policy: no policy file no/such.pt"),
     (["--actor-delay", "-1"], "--actor-delay must be >= 0"),
     (["--noise-sigma", "-0.1"], "--noise-sigma must be >= 0"),
