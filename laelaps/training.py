@@ -64,7 +64,8 @@ def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
                         help="agent steps to train for (default 5000)")
     parser.add_argument("--eval-interval", type=int, default=None,
                         help="agent steps between evaluations (default 500)")
-    parser.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    parser.add_argument("--seed", type=int, default=None,
+                        help="training seed (default 0; with --resume: the run's own)")
     parser.add_argument("--time-limit", type=float, default=None,
                         help="episode time limit, s (default: the scenario's [task] "
                              "time_limit, else 30)")
@@ -80,8 +81,9 @@ def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
                         help="start actor, critic and targets from this run folder's (or "
                              "checkpoint file's) networks, with a fresh replay buffer: for a "
                              "changed task; values the run did not observe get zero weights")
-    parser.add_argument("--actor-delay", type=int, default=0, metavar="N",
-                        help="critic-only gradient steps before the actor learns (default 0)")
+    parser.add_argument("--actor-delay", type=int, default=None, metavar="N",
+                        help="critic-only gradient steps before the actor learns (default 0; "
+                             "with --resume: the run's own)")
     parser.add_argument("--noise-sigma", type=float, default=None, metavar="SIGMA",
                         help="exploration noise scale in action units (default 0.2, the "
                              "paper's; smaller when refining a trained actor; with --resume: "
@@ -107,7 +109,7 @@ def train_command(args: argparse.Namespace) -> int:
     path = Path(args.scenario)
     if args.start_jitter is not None and not args.start_jitter >= 0:
         raise CliError(f"--start-jitter must be >= 0 s, got {args.start_jitter}")
-    if args.actor_delay < 0:
+    if args.actor_delay is not None and args.actor_delay < 0:
         raise CliError(f"--actor-delay must be >= 0 gradient steps, got {args.actor_delay}")
     if args.noise_sigma is not None and not args.noise_sigma >= 0:
         raise CliError(f"--noise-sigma must be >= 0, got {args.noise_sigma}")
@@ -127,32 +129,42 @@ def train_command(args: argparse.Namespace) -> int:
     scenario, env_fn = scenario_env(path, args.time_limit, args.start_jitter)
     out = Path(args.out) if args.out else Path(TRAIN_OUT) / f"train-{scenario.name}"
     base = TrainConfig()
-    given = {"ou_sigma": args.noise_sigma, "buffer_size": args.buffer_size,
-             "batch_size": args.batch_size, "updates_per_step": args.updates_per_step}
-    run_own = _run_ddpg_settings(out) if args.resume else {}
+    given = {"seed": args.seed, "actor_delay": args.actor_delay, "ou_sigma": args.noise_sigma,
+             "buffer_size": args.buffer_size, "batch_size": args.batch_size,
+             "updates_per_step": args.updates_per_step}
+    run_own = _run_settings(out) if args.resume else {}
     settings = {name: value if value is not None else run_own.get(name, getattr(base.ddpg, name))
-                for name, value in given.items()}
+                for name, value in given.items()}   # a resume takes the run's own if not given
     if settings["batch_size"] > settings["buffer_size"]:
         raise CliError(f"--batch-size {settings['batch_size']} exceeds the replay buffer "
                        f"({settings['buffer_size']} transitions)")
     config = replace(base, keep_actors=args.keep_actors, total_steps=args.steps or base.total_steps,
-                     eval_interval=args.eval_interval or base.eval_interval,
+                     eval_interval=args.eval_interval or run_own.get("eval_interval",
+                                                                     base.eval_interval),
                      parallel_eval=not args.serial, init_policy=args.init_policy,
                      init_checkpoint=args.init_checkpoint,
-                     ddpg=replace(base.ddpg, seed=args.seed, actor_delay=args.actor_delay,
-                                  **settings))
+                     ddpg=replace(base.ddpg, **settings))
     result = train(env_fn, config, out, resume=args.resume)
     print(f"trained {scenario.name}: best evaluation reward {result_best(result)}")
     print(out.resolve())
     return 0
 
 
-def _run_ddpg_settings(out: Path) -> dict[str, Any]:
-    """The run's own noise, replay and update settings (``out``/config.json); {} if unreadable."""
-    types = {"ou_sigma": float, "buffer_size": int, "batch_size": int, "updates_per_step": int}
+def _run_settings(out: Path) -> dict[str, Any]:
+    """The run's own settings that the CLI sets (``out``/config.json); {} if unreadable.
+
+    The evaluation interval, and the DDPG seed, actor delay, noise, replay and update
+    settings: what a resume must repeat, so it takes them from the run unless given.
+    """
+    types = {"seed": int, "actor_delay": int, "ou_sigma": float, "buffer_size": int,
+             "batch_size": int, "updates_per_step": int}
     try:
-        ddpg = json.loads((out / "config.json").read_text())["ddpg"]
-        return {name: kind(ddpg[name]) for name, kind in types.items() if name in ddpg}
+        config = json.loads((out / "config.json").read_text())
+        own = {name: kind(config["ddpg"][name]) for name, kind in types.items()
+               if name in config["ddpg"]}
+        if "eval_interval" in config:
+            own["eval_interval"] = int(config["eval_interval"])
+        return own
     except (OSError, ValueError, KeyError, TypeError):
         return {}
 

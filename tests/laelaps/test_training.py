@@ -119,15 +119,17 @@ def test_train_takes_replay_and_update_settings_and_keeps_them_on_resume(tmp_pat
     out = tmp_path / "utd"
     first = ["train", TASK, "--steps", "1", "--eval-interval", "1", "--serial", "--time-limit",
              "1", "--buffer-size", "500", "--batch-size", "64", "--updates-per-step", "3",
-             "--out", str(out)]
+             "--seed", "4", "--actor-delay", "2", "--out", str(out)]
     assert main(first) == 0
+    own = (500, 64, 3, 4, 2)
     ddpg = json.loads((out / "config.json").read_text())["ddpg"]
-    assert (ddpg["buffer_size"], ddpg["batch_size"], ddpg["updates_per_step"]) == (500, 64, 3)
-    resume = ["train", TASK, "--steps", "2", "--eval-interval", "1", "--serial", "--time-limit",
-              "1", "--out", str(out), "--resume"]
+    names = ("buffer_size", "batch_size", "updates_per_step", "seed", "actor_delay")
+    assert tuple(ddpg[n] for n in names) == own
+    resume = ["train", TASK, "--steps", "2", "--serial", "--time-limit", "1", "--out", str(out),
+              "--resume"]
     assert main(resume) == 0                    # not given again: the run's own settings
-    ddpg = json.loads((out / "config.json").read_text())["ddpg"]
-    assert (ddpg["buffer_size"], ddpg["batch_size"], ddpg["updates_per_step"]) == (500, 64, 3)
+    config = json.loads((out / "config.json").read_text())
+    assert tuple(config["ddpg"][n] for n in names) == own and config["eval_interval"] == 1
     capsys.readouterr()
     assert main([*resume[:-1], "--buffer-size", "600", "--resume", "--steps", "3"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
