@@ -167,3 +167,20 @@ def test_start_outcomes_counts_per_start_and_shared_failures(tmp_path, capsys):
         {"episode": [{"seed": 1, "success": True}]}))
     with pytest.raises(SystemExit, match="do not record start_steps"):
         outcomes.main([str(tmp_path / "old")])
+
+
+def test_training_shares_counts_episodes_per_window(tmp_path, capsys):
+    shares = _load("training_shares")
+    log = tmp_path / "progress.csv"
+    log.write_text("step,episode,episode_reward,eval_reward\n"
+                   "10,1,3.0,\n500,,,2.5\n900,2,1.0,\n1000,3,2.9,\n1999,4,3.2,\n2500,5,-0.5,\n")
+    rows = shares.shares(shares.episode_returns(tmp_path), 1000, 2.9)
+    assert rows == [(0, 2, 0.5, 2.0), (1000, 2, 1.0, pytest.approx(3.05)), (2000, 1, 0.0, -0.5)]
+    assert shares.main([str(log), "--window", "1000"]) == 0
+    out = capsys.readouterr().out
+    assert "        0 |        2 |  0.50 |   2.00" in out
+    (tmp_path / "other.csv").write_text("a,b\n1,2\n")
+    with pytest.raises(SystemExit, match="is not a training log"):
+        shares.main([str(tmp_path / "other.csv")])
+    with pytest.raises(SystemExit, match="--window must be >= 1"):
+        shares.main([str(log), "--window", "0"])
