@@ -184,3 +184,24 @@ def test_training_shares_counts_episodes_per_window(tmp_path, capsys):
         shares.main([str(tmp_path / "other.csv")])
     with pytest.raises(SystemExit, match="--window must be >= 1"):
         shares.main([str(log), "--window", "0"])
+
+
+def test_speed_by_distance_bins_window_speeds(tmp_path, capsys):
+    speed = _load("speed_by_distance")
+    t = np.arange(0.0, 3.001, 0.01)
+    np.savez(tmp_path / "episode-0.npz", time=t, **{"plant.body.x": -0.5 * t})  # down: x < 0
+    t1 = np.arange(0.0, 1.501, 0.01)
+    np.savez(tmp_path / "episode-1.npz", time=t1, **{"plant.body.x": -0.2 * t1})
+    report = {"episode": [{"seed": 0, "success": True}, {"seed": 1, "success": False}]}
+    (tmp_path / "evaluation.json").write_text(json.dumps(report))
+    rows = speed.window_speeds(t, -0.5 * t, 1.0)
+    assert [r[0] for r in rows] == pytest.approx([0.0, 0.5, 1.0])   # three whole windows
+    assert [r[1] for r in rows] == pytest.approx([0.5, 0.5, 0.5])
+    assert speed.last_speed(t1, -0.2 * t1, 1.0) == pytest.approx(0.2)
+    assert speed.main([str(tmp_path), "--bin", "0.4"]) == 0
+    out = capsys.readouterr().out
+    assert "0.0- 0.4 m:    1 windows, mean 0.500 m/s" in out
+    assert "0.4- 0.8 m:    1 windows, mean 0.500 m/s" in out
+    assert "last 1 s before each of 1 failures: mean speed 0.200 m/s" in out
+    with pytest.raises(SystemExit, match="cannot read"):
+        speed.main([str(tmp_path / "none")])
