@@ -205,3 +205,20 @@ def test_speed_by_distance_bins_window_speeds(tmp_path, capsys):
     assert "last 1 s before each of 1 failures: mean speed 0.200 m/s" in out
     with pytest.raises(SystemExit, match="cannot read"):
         speed.main([str(tmp_path / "none")])
+
+
+def test_stance_damping_more_d_damps_the_standing_robot_more():
+    stance = _load("stance_damping")
+    low, high = (stance.step_response(d, "roll", 0.01) for d in (10.0, 20.0))
+    # the left toes drop, so the left side rises: positive roll, of about the step / hip width
+    assert 0.01 < low["change"] < 0.06 and 0.01 < high["change"] < 0.06
+    assert 0.0 < high["overshoot"] < low["overshoot"]
+    assert low["zeta"] < high["zeta"] < 1.0
+    assert high["max_torque"] <= 50.0 + 1e-9
+
+
+def test_stance_damping_refuses_a_bad_step(capsys):
+    stance = _load("stance_damping")
+    with pytest.raises(SystemExit):
+        stance.main(["--step", "0.5"])
+    assert "--step must be in (0, 0.02] m" in capsys.readouterr().err
