@@ -21,3 +21,34 @@ def test_shipped_scenario_initialises_and_steps(path):
     master.initialize(0.0)
     master.step()
     assert master.time == pytest.approx(master.step_size)
+
+
+DAMPED = sorted(p for p in SCENARIOS if p.stem.endswith("_d20"))
+
+
+def test_there_are_damped_variants():
+    assert len(DAMPED) >= 10
+
+
+@pytest.mark.parametrize("path", DAMPED, ids=[p.stem for p in DAMPED])
+def test_damped_variant_differs_from_its_base_in_the_pid_d_gain_only(path):
+    from dataclasses import replace
+
+    from controller import LaelapsController
+    from cosim.scenario import read_scenario
+
+    variant = read_scenario(path)
+    base = read_scenario(path.with_name(path.stem.removesuffix("_d20") + ".toml"))
+    assert variant.components["controller"].parameters == {"pid.d": 20.0}
+    same = replace(variant, path=base.path, description=base.description,
+                   components=base.components)
+    assert same == base
+    for name, spec in variant.components.items():
+        if name != "controller":
+            assert spec == base.components[name]
+    # the variable sets the gain the PID uses
+    master = variant.build(record=False)
+    controller = master.components["controller"]
+    assert isinstance(controller, LaelapsController)
+    master.initialize(0.0)
+    assert controller.parameters.d == 20.0
