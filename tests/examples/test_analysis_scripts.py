@@ -222,3 +222,40 @@ def test_stance_damping_refuses_a_bad_step(capsys):
     with pytest.raises(SystemExit):
         stance.main(["--step", "0.5"])
     assert "--step must be in (0, 0.02] m" in capsys.readouterr().err
+
+
+SCENARIOS = EXAMPLES.parent / "scenarios"
+
+
+def test_gain_sweep_variant_sets_the_parameter_and_keeps_the_rest(tmp_path):
+    import tomllib
+
+    sweep = _load("gain_sweep")
+    base = SCENARIOS / "ramp_down_10_minimal_lateral_1s_smooth.toml"
+    path = sweep.variant(base, "controller", "pid.d", 20.0, tmp_path)
+    data, original = (tomllib.loads(p.read_text()) for p in (path, base))
+    assert data["components"]["controller"]["parameters"] == {
+        "trajectory.centre_rate_limit": 0.5, "pid.d": 20.0}
+    data["components"]["controller"]["parameters"].pop("pid.d")
+    assert data == original
+
+
+def test_gain_sweep_evaluates_each_value(tmp_path, capsys):
+    sweep = _load("gain_sweep")
+    code = sweep.main(["baseline", str(SCENARIOS / "ramp_down_10_minimal.toml"), "--param",
+                       "pid.d", "--values", "10", "20", "--episodes", "1", "--time-limit",
+                       "0.5", "--out", str(tmp_path)])
+    assert code == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| 1")
+            or line.startswith("| 2")]
+    assert [r.split(" | ")[0] for r in rows] == ["| 10", "| 20"]
+    assert all("0 / 1 = 0.000" in r and "1 time limit" in r for r in rows)
+    assert len(list(tmp_path.glob("evaluate-*/evaluation.json"))) == 2
+
+
+def test_gain_sweep_refuses_an_unknown_component(tmp_path, capsys):
+    sweep = _load("gain_sweep")
+    code = sweep.main(["baseline", str(SCENARIOS / "ramp_down_10_minimal.toml"), "--param",
+                       "pid.d", "--values", "10", "--component", "ctrl", "--out", str(tmp_path)])
+    assert code == 2
+    assert "has no component 'ctrl'; it has plant, controller" in capsys.readouterr().err

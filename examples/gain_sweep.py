@@ -1,0 +1,116 @@
+"""How does a policy fare as one parameter of a component changes? One evaluation per value.
+
+For each value, the script writes a copy of the scenario with
+``[components.<component>] parameters`` holding ``<param> = value`` (the scenario's
+other parameters kept), runs ``laelaps evaluate`` on it, and prints a table: episodes
+that reached the end, those of them with |drift| <= 0.05 m, how the others ended, and
+the largest |torque|. The copies and the result folders go under ``--out``.
+
+Run: .venv/bin/python examples/gain_sweep.py POLICY SCENARIO --param pid.d --values 10 20 30
+     [--component controller] [--episodes N|all] [--seed 0] [--time-limit S] [--workers N]
+     [--start-jitter S] [--out runs/gain-sweep]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import tomllib
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+from cosim import ConfigurationError
+from cosim.toml_writer import dump_toml
+from laelaps.cli import CliError, episodes_arg
+from laelaps.training import run_evaluation
+
+DRIFT_OK = 0.05  # m, the issue's end-drift target
+
+
+def variant(scenario: Path, component: str, param: str, value: float, folder: Path) -> Path:
+    """Write ``scenario`` with ``component``'s parameter ``param`` set to ``value``; return it.
+
+    Relative FMU paths are made absolute, so the copy resolves them as the original does.
+
+    Raises
+    ------
+    ValueError
+        If the file is not TOML or has no ``[components.<component>]`` table.
+    """
+    try:
+        data: dict[str, Any] = tomllib.loads(scenario.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise ValueError(f"{scenario} is not a readable TOML scenario ({exc})") from None
+    components = data.get("components", {})
+    if component not in components:
+        raise ValueError(f"{scenario} has no component {component!r}; it has "
+                         f"{', '.join(components) or 'none'}")
+    for spec in components.values():
+        if isinstance(spec.get("fmu"), str) and not Path(spec["fmu"]).is_absolute():
+            spec["fmu"] = str((scenario.parent / spec["fmu"]).resolve())
+    components[component].setdefault("parameters", {})[param] = float(value)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{scenario.stem}_{param.replace('.', '-')}_{value:g}.toml"
+    path.write_text(dump_toml(data, header=f"{scenario.name} with {component}.{param} = "
+                                            f"{value:g} (examples/gain_sweep.py)"))
+    return path
+
+
+def row(value: float, report: dict[str, Any]) -> str:
+    """One markdown table row of an evaluation report."""
+    eps = report["episode"]
+    ends = [e for e in eps if e["success"]]
+    ok = sum(abs(e["drift"]) <= DRIFT_OK for e in ends)
+    others = Counter(e["reason"] for e in eps if not e["success"])
+    how = ", ".join(f"{n} {r}" for r, n in others.most_common()) or "-"
+    torque = max(e["max_torque"] for e in eps)
+    return (f"| {value:g} | {len(ends)} / {len(eps)} = {len(ends) / len(eps):.3f} | {ok} | "
+            f"{how} | {torque:.1f} |")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("policy", help="trained actor (.pt), or 'baseline'")
+    parser.add_argument("scenario", type=Path, help="scenario file of the task (TOML)")
+    parser.add_argument("--param", required=True, help="parameter variable, e.g. pid.d")
+    parser.add_argument("--values", type=float, nargs="+", required=True,
+                        help="values to evaluate, in the parameter's unit")
+    parser.add_argument("--component", default="controller",
+                        help="component that holds the parameter (default controller)")
+    parser.add_argument("--episodes", type=episodes_arg, default=10,
+                        help="episodes per value, or 'all' (default 10)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the first episode")
+    parser.add_argument("--time-limit", type=float, default=None,
+                        help="episode time limit, s (default: the scenario's)")
+    parser.add_argument("--start-jitter", type=float, default=0.21,
+                        help="random start, 0..S s of neutral trotting (default 0.21)")
+    parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    parser.add_argument("--out", type=Path, default=Path("runs/gain-sweep"),
+                        help="folder of the scenario copies and results (default runs/gain-sweep)")
+    args = parser.parse_args(argv)
+    if not all(math.isfinite(v) for v in args.values):
+        parser.error(f"--values must be finite numbers, got {args.values}")
+    try:
+        paths = [variant(args.scenario, args.component, args.param, v, args.out / "scenarios")
+                 for v in args.values]
+        rows = []
+        for value, path in zip(args.values, paths, strict=True):
+            _, report = run_evaluation(args.policy, path, args.episodes, args.seed,
+                                       args.time_limit, args.start_jitter, args.out,
+                                       args.workers)
+            rows.append(row(value, report))
+    except (ValueError, ConfigurationError, CliError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(f"{args.policy} on {args.scenario}, {args.component}.{args.param}:")
+    print(f"| {args.param} | reached the end | of those, drift <= {DRIFT_OK} m | other ends |"
+          " max torque, N.m |")
+    print("|---|---|---|---|---|")
+    print("\n".join(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
