@@ -241,3 +241,18 @@ def test_the_shipped_lateral_actors_fit_the_lateral_scenarios(tmp_path, capsys, 
     assert ep["reason"] == "time limit" and ep["distance"] > metres  # it walks
     assert main(["evaluate", shipped, TASK, "--episodes", "1", "--out", str(tmp_path)]) == 2
     assert "observes roll, pitch, yaw, wx, wy, wz, y, vy" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("policy, scenario, limit", [
+    ("ramp_down_10_lateral.pt", "ramp_down_10_minimal_lateral_1s_d20.toml", []),
+    ("ramp_down_10.pt", "ramp_down_10_minimal_d20.toml", ["--time-limit", "60"]),
+])
+def test_the_shipped_down_ramp_actors_reach_the_end_with_d_20(tmp_path, capsys, policy,
+                                                              scenario, limit):
+    # docs/results.md, "Twelfth session": with the PID's d doubled these actors reach the
+    # end from every start but one; seed 1 is one of the reported seeds 0-9
+    assert main(["evaluate", str(ROOT / "policies" / policy), str(ROOT / "scenarios" / scenario),
+                 "--episodes", "1", "--seed", "1", *limit, "--out", str(tmp_path)]) == 0
+    ep = json.loads((last_line(capsys) / "evaluation.json").read_text())["episode"][0]
+    assert ep["success"] and ep["reason"] == "goal"
+    assert ep["max_torque"] <= 50.0 + 1e-9
