@@ -250,9 +250,10 @@ def test_the_shipped_lateral_actors_fit_the_lateral_scenarios(tmp_path, capsys, 
 def test_the_shipped_down_ramp_actors_reach_the_end_with_d_20(tmp_path, capsys, policy,
                                                               scenario, limit):
     # docs/results.md, "Twelfth session": with the PID's d doubled these actors reach the
-    # end from every start but one; seed 1 is one of the reported seeds 0-9
+    # end from every start but one. Seed 4, one of the reported seeds 0-9, is an episode
+    # the lateral actor fails at the reference's d 10 (at the roll limit)
     assert main(["evaluate", str(ROOT / "policies" / policy), str(ROOT / "scenarios" / scenario),
-                 "--episodes", "1", "--seed", "1", *limit, "--out", str(tmp_path)]) == 0
+                 "--episodes", "1", "--seed", "4", *limit, "--out", str(tmp_path)]) == 0
     ep = json.loads((last_line(capsys) / "evaluation.json").read_text())["episode"][0]
     assert ep["success"] and ep["reason"] == "goal"
     assert ep["max_torque"] <= 50.0 + 1e-9
