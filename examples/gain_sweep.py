@@ -16,12 +16,12 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import tomllib
 from collections import Counter
 from pathlib import Path
 from typing import Any
 
 from cosim import ConfigurationError
+from cosim.scenario import read_scenario
 from cosim.toml_writer import dump_toml
 from laelaps.cli import CliError, episodes_arg
 from laelaps.training import run_evaluation
@@ -32,25 +32,22 @@ DRIFT_OK = 0.05  # m, the issue's end-drift target
 def variant(scenario: Path, component: str, param: str, value: float, folder: Path) -> Path:
     """Write ``scenario`` with ``component``'s parameter ``param`` set to ``value``; return it.
 
-    Relative FMU paths are made absolute, so the copy resolves them as the original does.
+    The copy is the scenario as :meth:`cosim.Scenario.resolved` writes it (absolute paths,
+    so it builds the same system from any folder) with the one parameter set.
 
     Raises
     ------
+    cosim.ScenarioError
+        If the file is not a valid scenario.
     ValueError
-        If the file is not TOML or has no ``[components.<component>]`` table.
+        If it has no component ``component``.
     """
-    try:
-        data: dict[str, Any] = tomllib.loads(scenario.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ValueError(f"{scenario} is not a readable TOML scenario ({exc})") from None
-    components = data.get("components", {})
+    data = read_scenario(scenario).resolved()
+    components = data["components"]
     if component not in components:
         raise ValueError(f"{scenario} has no component {component!r}; it has "
                          f"{', '.join(components) or 'none'}")
-    for spec in components.values():
-        if isinstance(spec.get("fmu"), str) and not Path(spec["fmu"]).is_absolute():
-            spec["fmu"] = str((scenario.parent / spec["fmu"]).resolve())
-    components[component].setdefault("parameters", {})[param] = float(value)
+    components[component]["parameters"][param] = float(value)
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{scenario.stem}_{param.replace('.', '-')}_{value:g}.toml"
     path.write_text(dump_toml(data, header=f"{scenario.name} with {component}.{param} = "

@@ -228,16 +228,21 @@ SCENARIOS = EXAMPLES.parent / "scenarios"
 
 
 def test_gain_sweep_variant_sets_the_parameter_and_keeps_the_rest(tmp_path):
-    import tomllib
+    from dataclasses import replace
+
+    from cosim.scenario import read_scenario
 
     sweep = _load("gain_sweep")
     base = SCENARIOS / "ramp_down_10_minimal_lateral_1s_smooth.toml"
     path = sweep.variant(base, "controller", "pid.d", 20.0, tmp_path)
-    data, original = (tomllib.loads(p.read_text()) for p in (path, base))
-    assert data["components"]["controller"]["parameters"] == {
+    copy, original = read_scenario(path), read_scenario(base)
+    assert copy.components["controller"].parameters == {
         "trajectory.centre_rate_limit": 0.5, "pid.d": 20.0}
-    data["components"]["controller"]["parameters"].pop("pid.d")
-    assert data == original
+    assert copy.components["plant"] == original.components["plant"]
+    controller = replace(copy.components["controller"],
+                         parameters={"trajectory.centre_rate_limit": 0.5})
+    assert controller == original.components["controller"]
+    assert replace(copy, path=original.path, components=original.components) == original
 
 
 def test_gain_sweep_evaluates_each_value(tmp_path, capsys):
