@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,7 @@ import torch
 
 from agent.checkpoint import export_policy, load_policy, save_checkpoint
 from agent.ddpg import DDPG, Actor, DDPGConfig
+from cosim.scenario import read_scenario
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -228,10 +230,6 @@ SCENARIOS = EXAMPLES.parent / "scenarios"
 
 
 def test_gain_sweep_variant_sets_the_parameter_and_keeps_the_rest(tmp_path):
-    from dataclasses import replace
-
-    from cosim.scenario import read_scenario
-
     sweep = _load("gain_sweep")
     base = SCENARIOS / "ramp_down_10_minimal_lateral_1s_smooth.toml"
     path = sweep.variant(base, "controller", "pid.d", 20.0, tmp_path)

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
+from controller import LaelapsController
 from cosim import load_scenario
+from cosim.scenario import read_scenario
 
 SCENARIOS = sorted((Path(__file__).resolve().parents[2] / "scenarios").glob("*.toml"))
 
@@ -32,11 +35,6 @@ def test_there_are_damped_variants():
 
 @pytest.mark.parametrize("path", DAMPED, ids=[p.stem for p in DAMPED])
 def test_damped_variant_differs_from_its_base_in_the_pid_d_gain_only(path):
-    from dataclasses import replace
-
-    from controller import LaelapsController
-    from cosim.scenario import read_scenario
-
     variant = read_scenario(path)
     base = read_scenario(path.with_name(path.stem.removesuffix("_d20") + ".toml"))
     assert variant.components["controller"].parameters == {"pid.d": 20.0}
