@@ -24,6 +24,7 @@ from cosim import ConfigurationError
 from cosim.scenario import read_scenario
 from cosim.toml_writer import dump_toml
 from laelaps.cli import CliError, episodes_arg
+from laelaps.selection import score
 from laelaps.training import run_evaluation
 
 DRIFT_OK = 0.05  # m, the issue's end-drift target
@@ -58,12 +59,12 @@ def variant(scenario: Path, component: str, param: str, value: float, folder: Pa
 def row(value: float, report: dict[str, Any]) -> str:
     """One markdown table row of an evaluation report."""
     eps = report["episode"]
-    ends = [e for e in eps if e["success"]]
-    ok = sum(abs(e["drift"]) <= DRIFT_OK for e in ends)
+    counts = score(report, DRIFT_OK)   # the counts `laelaps select` ranks by
+    ends, ok = counts["successes"], counts["on_target"]
     others = Counter(e["reason"] for e in eps if not e["success"])
     how = ", ".join(f"{n} {r}" for r, n in others.most_common()) or "-"
     torque = max(e["max_torque"] for e in eps)
-    return (f"| {value:g} | {len(ends)} / {len(eps)} = {len(ends) / len(eps):.3f} | {ok} | "
+    return (f"| {value:g} | {ends} / {len(eps)} = {ends / len(eps):.3f} | {ok} | "
             f"{how} | {torque:.1f} |")
 
 
