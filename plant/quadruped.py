@@ -14,6 +14,7 @@ from cosim.component import Component, real
 from cosim.errors import ConfigurationError, StepFailed
 
 from .actuator import applied_torque
+from .contact import add_sphere_terrain_pairs
 from .engine import IncrementalSolver, SolverOptions, StepError
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, leg_forward_kinematics
 from .leg import LegHandles, LegOptions, build_leg, rot_link, tendon_energy
@@ -239,21 +240,13 @@ class ExudynLegged(Component):
 
     def _add_contact_pairs(self) -> None:
         """One ObjectContactSphereTriangle per toe and ground triangle (faces, chosen edges)."""
-        points, triangles, edges = self.terrain.mesh_with_edges()
         mg = self.mbs.AddMarker(eu.MarkerBodyRigid(bodyNumber=self.ground,
                                                    localPosition=[0.0, 0.0, 0.0]))
-        r = self.params.leg.toe_radius
         self.contact = []
         for h in self.legs.values():
-            for tri, flags in zip(triangles, edges, strict=True):
-                node = self.mbs.AddNode(eu.NodeGenericData(initialCoordinates=[1.0, 0.0, 0.0, 0.0],
-                                                           numberOfDataCoordinates=4))
-                obj = self.mbs.AddObject(eu.ObjectContactSphereTriangle(
-                    markerNumbers=[h.toe_marker, mg], nodeNumber=node, sphereRadius=r,
-                    trianglePoints=exu.Vector3DList([points[i] for i in tri]), includeEdges=flags,
-                    dynamicFriction=self.friction, frictionProportionalZone=self.friction_zone,
-                    contactStiffness=self.contact_stiffness, contactDamping=self.contact_damping))
-                self.contact.append(obj)
+            self.contact += add_sphere_terrain_pairs(
+                self.mbs, h.toe_marker, mg, self.terrain, self.params.leg.toe_radius,
+                self.friction, self.friction_zone, self.contact_stiffness, self.contact_damping)
 
     def _fk_check(self) -> None:
         """The built leg must put the toe where the closed-form kinematics says."""

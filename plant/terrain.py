@@ -147,7 +147,9 @@ class Terrain:
         only the earlier triangle keeps it, so that a toe on the crease meets it once; on
         a concave crease (a ramp's foot) both keep it, which makes each face's contact
         continuous as the toe leaves the face for the edge (the toe then really touches
-        both stretches).
+        both stretches). Within 3.5 mm after a convex crease a toe pressed into the later
+        face is also within its radius of the kept edge, and Exudyn counts both (measured
+        in tests/plant/test_contact_laws.py: at most 0.16 mm of height).
         """
         h = 0.5 * self.width
         points: list[list[float]] = []
