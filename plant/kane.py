@@ -193,16 +193,21 @@ def terrain_closest(px, pz, tx, tz):
 
 
 @njit(cache=True)
-def contact(toe_world, toe_vel, tx, tz, half_width, radius, k, c, mu, zone):
-    """Toe forces (world), normal forces, gaps, and the damping / stiffness matrices.
+def contact(toe_world, toe_vel, toe_omega, tx, tz, half_width, radius, k, c, mu, zone,
+            rolling):
+    """Toe forces (world), normal forces, gaps, normals, and the damping / stiffness matrices.
 
     Normal: f_n = max(0, -k gap - c d(gap)/dt). Friction: -mu f_n v_t / zone below the
-    friction zone, -mu f_n v_t / |v_t| above it. C and K are minus the derivatives of
-    the toe force with respect to the toe velocity and position (3 x 3 per toe).
+    friction zone, -mu f_n v_t / |v_t| above it, where v_t is the tangential velocity of
+    the toe's centre, or with ``rolling`` (nonzero) of its contact point, which adds the
+    toe's spin: ``omega x (-radius n)`` (then the force acts at the contact point, see
+    :func:`contact_point_jacobian`). C and K are minus the derivatives of the toe force
+    with respect to that velocity and the toe position (3 x 3 per toe).
     """
     F = np.zeros((NL, 3))
     Fn = np.zeros(NL)
     gaps = np.full(NL, np.inf)
+    normals = np.zeros((NL, 3))
     C = np.zeros((NL, 3, 3))
     K = np.zeros((NL, 3, 3))
     for i in range(NL):
@@ -220,7 +225,13 @@ def contact(toe_world, toe_vel, tx, tz, half_width, radius, k, c, mu, zone):
         if fn <= 0.0:
             continue
         Fn[i] = fn
+        normals[i] = n
         vt = v - rate * n
+        if rolling != 0.0:    # + omega x (-r n) = r n x omega, tangential
+            w = toe_omega[i]
+            vt[0] += radius * (n[1] * w[2] - n[2] * w[1])
+            vt[1] += radius * (n[2] * w[0] - n[0] * w[2])
+            vt[2] += radius * (n[0] * w[1] - n[1] * w[0])
         speed = math.sqrt(vt[0] * vt[0] + vt[1] * vt[1] + vt[2] * vt[2])
         if speed < zone:
             gain = mu * fn / zone
@@ -235,7 +246,19 @@ def contact(toe_world, toe_vel, tx, tz, half_width, radius, k, c, mu, zone):
                 P = (1.0 if a == b else 0.0) - nn
                 K[i, a, b] = k * nn
                 C[i, a, b] = c * nn + gain * (P - tang[a] * tang[b])
-    return F, Fn, gaps, C, K
+    return F, Fn, gaps, normals, C, K
+
+
+@njit(cache=True)
+def contact_point_jacobian(G, Gw, n, radius):
+    """Velocity Jacobian of the contact point, ``G + radius [n]x Gw`` (3 x nd).
+
+    ``G`` maps the generalised speeds to the toe centre's velocity, ``Gw`` to the toe
+    body's angular velocity (world); the contact point is ``-radius n`` from the centre.
+    """
+    sk = np.zeros((3, 3))
+    _skew_into(sk, n, radius)
+    return G + _mm(sk, Gw)
 
 
 @njit(cache=True)
@@ -455,7 +478,8 @@ MODEL = {name: slice(a, b) for name, a, b in (
     ("gravity", 0, 1), ("half_width", 1, 2), ("radius", 2, 3), ("k", 3, 4), ("c", 4, 5),
     ("mu", 5, 6), ("zone", 6, 7), ("knee_offset", 7, 8), ("motor_limits", 8, 9),
     ("speed_band", 9, 10), ("torque_limit", 10, 18), ("speed_limit", 18, 26),
-    ("trunk_com", 26, 29), ("coordinates_per_leg", 29, 30), ("hips", 36, 48),
+    ("trunk_com", 26, 29), ("coordinates_per_leg", 29, 30), ("rolling_toes", 30, 31),
+    ("hips", 36, 48),
     ("tendon_tibia_point", 96, 98), ("ankle", 98, 100), ("tendon_foot_point", 100, 102),
     ("foot_angle", 102, 103), ("tendon_free_length", 103, 104), ("tendon_k", 104, 105),
     ("tendon_stop_k", 105, 106), ("tendon_stroke", 106, 107), ("tendon_preload", 107, 108),
@@ -498,14 +522,18 @@ def _motor(command, speed, model):
 
 
 @njit(cache=True)
-def _toes(p, R, u, S, Jq, nc):
+def _toes(p, R, u, S, Jq, wq, nc):
     """World positions, velocities and world velocity Jacobians of the toe rows (the
-    last NL rows, toe ``leg`` on leg ``leg``): ``G = [I, -R [S]x, R Jq]``."""
+    last NL rows, toe ``leg`` on leg ``leg``): ``G = [I, -R [S]x, R Jq]``; and the
+    angular velocities (world) of the bodies that carry the toes and their Jacobians,
+    ``Gw = [0, R, -R e_y wq]``."""
     nd = u.shape[0]
     first = S.shape[0] - NL
     toe_world = np.zeros((NL, 3))
     toe_vel = np.zeros((NL, 3))
+    toe_omega = np.zeros((NL, 3))
     G = np.zeros((NL, 3, nd))
+    Gw = np.zeros((NL, 3, nd))
     sk = np.zeros((3, 3))
     for leg in range(NL):
         r = first + leg
@@ -517,11 +545,14 @@ def _toes(p, R, u, S, Jq, nc):
             G[leg, i, i] = 1.0
             for k in range(3):
                 G[leg, i, 3 + k] = Rs[i, k]
+                Gw[leg, i, 3 + k] = R[i, k]
             for j in range(nc):
                 G[leg, i, o + j] = RJ[i, j]
+                Gw[leg, i, o + j] = -wq[r, j] * R[i, 1]
         toe_world[leg] = p + _mv(R, S[r])
         toe_vel[leg] = _mv(G[leg], u)
-    return toe_world, toe_vel, G
+        toe_omega[leg] = _mv(Gw[leg], u)
+    return toe_world, toe_vel, toe_omega, G, Gw
 
 
 @njit(cache=True)
@@ -610,14 +641,18 @@ def advance(state, torque, h, substeps, model, chain, terrain):
                 Q[o + 2] += tau
                 A[o + 2, o + 2] += h * c_t + h * h * k_t
                 Q[o + 2] -= h * k_t * u[o + 2]
-        toe_world, toe_vel, G = _toes(p, R, u, S, Jq, nc)
-        F, Fn, gaps, C, K = contact(toe_world, toe_vel, terrain[0], terrain[1], model[1],
-                                    model[2], model[3], model[4], model[5], model[6])
+        toe_world, toe_vel, toe_omega, G, Gw = _toes(p, R, u, S, Jq, wq, nc)
+        F, Fn, gaps, normals, C, K = contact(toe_world, toe_vel, toe_omega, terrain[0],
+                                             terrain[1], model[1], model[2], model[3],
+                                             model[4], model[5], model[6], model[30])
         rhs = h * Q
         for leg in range(NL):
             if Fn[leg] <= 0.0:
                 continue
-            Gl = G[leg]
+            if model[30] != 0.0:
+                Gl = contact_point_jacobian(G[leg], Gw[leg], normals[leg], model[2])
+            else:
+                Gl = G[leg]
             rhs += h * _mtv(Gl, F[leg])
             A += _mtm(Gl, _mm(h * C[leg] + h * h * K[leg], Gl))
             rhs -= h * h * _mtv(Gl, _mv(K[leg], _mv(Gl, u)))
@@ -645,9 +680,9 @@ def outputs(state, model, chain, terrain, torque, out):
     p, R, q, u = _unpack(state, nc)
     S, Jq, wq, a_bias, omega, alpha_bias, angle = kinematics(R, q, u, chain, nc)
     rows = chain.shape[0]
-    toe_world, toe_vel, G = _toes(p, R, u, S, Jq, nc)
-    F, Fn, gaps, C, K = contact(toe_world, toe_vel, terrain[0], terrain[1], model[1],
-                                model[2], model[3], model[4], model[5], model[6])
+    toe_world, toe_vel, toe_omega, G, Gw = _toes(p, R, u, S, Jq, wq, nc)
+    Fn, gaps = contact(toe_world, toe_vel, toe_omega, terrain[0], terrain[1], model[1],
+                       model[2], model[3], model[4], model[5], model[6], model[30])[1:3]
     for leg in range(NL):
         o = OUT_PER_LEG * leg
         j = nc * leg

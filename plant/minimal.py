@@ -200,6 +200,11 @@ class MinimalPlant(Component):
         Normal damping, N.s/m. Default 100.
     friction_zone : float
         Slip speed up to which friction grows linearly, m/s. Default 1e-2.
+    rolling_toes : bool
+        Friction acts on the slip of the toe sphere's contact point, which includes the
+        spin of the body that carries the toe, as in the Exudyn plants' sphere-triangle
+        contact (a toe that does not slip then rolls). Default False: the slip of the
+        toe's centre (a point foot), which every result up to the thirteenth session used.
     spring_damping, spring_preload, stop_stiffness : float
         The tendon (full mechanism): damping N.s/m (default 100), preload N (default 0),
         stiffness of its stops N/m (default 2e5); as :class:`plant.LaelapsPlant`.
@@ -232,7 +237,8 @@ class MinimalPlant(Component):
                  ramp_angles_deg: Sequence[float] | None = None, ramp_start: float = 0.6,
                  reduced: bool = True, friction: float | None = None,
                  contact_stiffness: float | None = None, contact_damping: float | None = None,
-                 friction_zone: float | None = None, spring_damping: float = 100.0,
+                 friction_zone: float | None = None, rolling_toes: bool = False,
+                 spring_damping: float = 100.0,
                  spring_preload: float = 0.0, stop_stiffness: float = 2.0e5,
                  rotor_inertia: bool = False,
                  motor_limits: bool = True, internal_step: float = 5.0e-4,
@@ -248,6 +254,7 @@ class MinimalPlant(Component):
             stop_stiffness=stop_stiffness, start_height=start_height, gravity=gravity,
             internal_step=internal_step)
         self.reduced = bool(reduced)
+        self.rolling_toes = bool(rolling_toes)
         self.spring_damping = float(spring_damping)
         self.spring_preload = float(spring_preload)
         self.stop_stiffness = float(stop_stiffness)
@@ -304,6 +311,7 @@ class MinimalPlant(Component):
         model[m["c"]] = self.contact_damping
         model[m["mu"]] = self.friction
         model[m["zone"]] = self.friction_zone
+        model[m["rolling_toes"]] = 1.0 if self.rolling_toes else 0.0
         model[m["knee_offset"]] = self._offset
         model[m["motor_limits"]] = 1.0 if self.motor_limits else 0.0
         model[m["speed_band"]] = ap.speed_band

@@ -87,9 +87,10 @@ def minimal_settled(x: float) -> tuple[float, float]:
     lo, hi = RAMP.height(x) - 0.05, RAMP.height(x) + 0.1
     for _ in range(80):
         z = 0.5 * (lo + hi)
-        F, *_ = kane.contact(np.array([[x, 0.0, z]] * kane.NL), np.zeros((kane.NL, 3)), tx, tz,
-                             RAMP.width / 2, RADIUS, CONTACT.stiffness, CONTACT.damping,
-                             CONTACT.friction, CONTACT.friction_zone)
+        F, *_ = kane.contact(np.array([[x, 0.0, z]] * kane.NL), np.zeros((kane.NL, 3)),
+                             np.zeros((kane.NL, 3)), tx, tz, RAMP.width / 2, RADIUS,
+                             CONTACT.stiffness, CONTACT.damping, CONTACT.friction,
+                             CONTACT.friction_zone, 0.0)
         lo, hi = (z, hi) if F[0, 2] > MASS * G else (lo, z)
     return z, float(F[0, 0])
 
@@ -161,18 +162,18 @@ def test_sliding_friction_is_the_regularised_coulomb_law():
     tx, tz = np.array([-1.0, 1.0]), np.zeros(2)
     v = np.zeros((kane.NL, 3))
     v[0, 0] = 0.5 * CONTACT.friction_zone
-    F, Fn, *_ = kane.contact(np.array([[0.0, 0.0, RADIUS - 5e-4]] * kane.NL), v, tx, tz, 1.0,
-                             RADIUS, CONTACT.stiffness, CONTACT.damping, CONTACT.friction,
-                             CONTACT.friction_zone)
+    F, Fn, *_ = kane.contact(np.array([[0.0, 0.0, RADIUS - 5e-4]] * kane.NL), v,
+                             np.zeros((kane.NL, 3)), tx, tz, 1.0, RADIUS, CONTACT.stiffness,
+                             CONTACT.damping, CONTACT.friction, CONTACT.friction_zone, 0.0)
     assert F[0, 0] == pytest.approx(-0.5 * CONTACT.friction * Fn[0])
 
 
 def test_exudyn_friction_sees_the_spin_of_the_toe():
-    """The one difference: a spinning toe whose centre is held still is braked in Exudyn
-    (the contact point slips at r omega), while the minimal law only sees the centre's
-    velocity (no spin argument: zero slip, zero friction). On the robot the toe spins with
-    its leg in stance, so in Exudyn a toe that does not slip rolls, by r times the leg's
-    rotation (18 mm per rad)."""
+    """A spinning toe whose centre is held still is braked in Exudyn (the contact point
+    slips at r omega). The minimal law sees that slip only with ``rolling`` (the plant's
+    ``rolling_toes``); by default it takes the centre's velocity: zero slip, no friction.
+    On the robot the toe spins with its leg in stance, so in Exudyn a toe that does not
+    slip rolls, by r times the leg's rotation (18 mm per rad)."""
     load = 150.0
     _, mbs, body, joint = sphere_on(flat(), 0.0, RADIUS - load / CONTACT.stiffness,
                                     free=[2, 4], mass=load / G, spin=2.0)
@@ -180,4 +181,17 @@ def test_exudyn_friction_sees_the_spin_of_the_toe():
     w = mbs.GetObjectOutputBody(body, OVT.AngularVelocity, localPosition=[0.0, 0.0, 0.0])
     assert abs(w[1]) < 0.1     # braked from 2 rad/s within 2 ms (the sphere's inertia is tiny)
     hold = mbs.GetObjectOutput(joint, OVT.ForceLocal)
-    assert abs(hold[0]) > 1.0  # the friction pushed the held centre
+    assert hold[0] > 1.0       # friction pushed the held centre along +x (as below)
+    # the minimal law at the start of that spin: centre at rest, omega_y 2 rad/s
+    tx, tz = np.array([-1.0, 1.0]), np.zeros(2)
+    toe = np.array([[0.0, 0.0, RADIUS - load / CONTACT.stiffness]] * kane.NL)
+    spin = np.zeros((kane.NL, 3))
+    spin[:, 1] = 2.0
+    args = (tx, tz, 1.0, RADIUS, CONTACT.stiffness, CONTACT.damping, CONTACT.friction,
+            CONTACT.friction_zone)
+    point, fn = kane.contact(toe, np.zeros((kane.NL, 3)), spin, *args, 0.0)[:2]
+    rolling = kane.contact(toe, np.zeros((kane.NL, 3)), spin, *args, 1.0)[0]
+    assert fn[0] == pytest.approx(load)
+    assert point[0, 0] == 0.0
+    # the contact point moves at omega x (-r n) = -r omega e_x: friction pushes +x, mu f_n
+    assert rolling[0, 0] == pytest.approx(CONTACT.friction * load)

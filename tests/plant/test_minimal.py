@@ -10,7 +10,7 @@ import pytest
 from cosim import StepFailed, load_scenario
 from cosim.errors import ConfigurationError
 from plant import LaelapsPlant, MinimalPlant
-from plant.laelaps import GRAVITY, LEGS, leg_forward_kinematics
+from plant.laelaps import GRAVITY, LEGS, StartPose, leg_forward_kinematics
 from plant.terrain import Terrain
 
 from .helpers import STEP, energy_balance, run_pd, started
@@ -244,6 +244,45 @@ def test_mu_0_1_slides_down_at_the_coulomb_rate():
     accel = np.polyfit(t[late], track[late, 1], 1)[0]
     assert accel == pytest.approx(-GRAVITY * (math.sin(SLOPE) - 0.1 * math.cos(SLOPE)),
                                   rel=0.15)
+
+
+def rocking_toes(plant, seconds: float = 0.3) -> np.ndarray:
+    """Toe x (world) and body x from the start while every leg rocks in its stance, m.
+
+    All hips and knees swing together, 0.15 rad at 2 Hz, so the legs turn over their
+    planted toes (and push the robot back and forth, partly sliding the toes).
+    """
+    start = StartPose()
+
+    def targets(leg, t):
+        s = 0.15 * math.sin(2 * math.pi * 2.0 * t)
+        return start.hip + s, start.knee + s
+
+    def record(p):
+        toes = p.toe_positions() if isinstance(p, MinimalPlant) else \
+            {leg: pts[3] for leg, pts in p.skeleton().items()}
+        return [toes[leg][0] for leg in LEGS] + [p.get("body.x")]
+
+    started(plant)
+    x0 = np.array(record(plant))
+    return np.array(run_pd(plant, seconds, targets=targets, record=record)) - x0
+
+
+def test_rolling_toes_follow_the_exudyn_plants_friction():
+    """Exudyn's sphere contact lets friction act on the contact point's slip, which
+    includes the leg's rotation (tests/plant/test_contact_laws.py); ``rolling_toes`` does
+    the same. Measured over 0.3 s, the largest rms difference of a toe's x: 8.0 mm as a
+    point foot, 1.4 mm rolling; of the body's x 0.97 and 0.23 mm."""
+    ref = rocking_toes(LaelapsPlant(reduced=True))
+    point = rocking_toes(MinimalPlant())
+    rolling = rocking_toes(MinimalPlant(rolling_toes=True))
+    assert np.abs(ref[:, :4]).max() > 0.05                        # the toes moved
+
+    def rms(a):
+        return float(np.sqrt(np.mean((a - ref) ** 2, axis=0)).max())
+
+    assert rms(rolling) < 3e-3
+    assert rms(rolling) < 0.4 * rms(point)
 
 
 def test_snapshot_restore_is_exact():
