@@ -20,8 +20,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from cosim import ConfigurationError, Master, StepFailed, load_scenario
-from cosim.scenario import ScenarioError
+from cosim import ConfigurationError, Master, StepFailed
+from cosim.scenario import ScenarioError, read_scenario
 
 #: Paper toe numbering 1..4 = RH, RF, LF, LH (diagonal pairs RH+LF and RF+LH).
 TOE_ORDER = ("RH", "RF", "LF", "LH")
@@ -206,6 +206,10 @@ class LaelapsEnv(gym.Env):
     randomize : callable, optional
         ``randomize(master, rng)`` called after each reset's restore (initial pose noise,
         payload, ...), with the environment's seeded generator.
+    settings : mapping, optional
+        Component options or parameters changed from the scenario file's,
+        ``{"plant.rolling_toes": True, "controller.pid.d": 20.0}``
+        (:meth:`cosim.scenario.Scenario.with_settings`; the CLI's ``--set``).
 
     Notes
     -----
@@ -228,14 +232,19 @@ class LaelapsEnv(gym.Env):
         master_factory: Callable[[], Master] | None = None,
         config: EnvConfig | None = None,
         randomize: Callable[[Master, np.random.Generator], None] | None = None,
+        settings: Mapping[str, Any] | None = None,
         **overrides: Any,
     ) -> None:
         super().__init__()
         if master_factory is not None:
+            if settings:
+                raise ConfigurationError("LaelapsEnv: settings change a scenario file's "
+                                         "components; a master_factory builds its own")
             self.master = master_factory()
         else:
             path = Path(scenario) if scenario is not None else DEFAULT_SCENARIO
-            self.master = load_scenario(path)
+            read = read_scenario(path)
+            self.master = (read.with_settings(settings) if settings else read).build()
             if config is None:
                 config = EnvConfig.from_task(self.master.scenario.task, path)
         self.config = replace(config or EnvConfig(), **overrides)
@@ -435,10 +444,15 @@ class ScenarioEnvFactory:
         Path of the scenario file.
     config : EnvConfig
         Task settings.
+    settings : tuple of (name, value)
+        Component options or parameters changed from the file's (``LaelapsEnv``'s
+        ``settings``), as pairs so that the factory stays hashable.
     """
 
     scenario: str
     config: EnvConfig = field(default_factory=EnvConfig)
+    settings: tuple[tuple[str, Any], ...] = ()
 
     def __call__(self) -> LaelapsEnv:
-        return LaelapsEnv(scenario=self.scenario, config=self.config)
+        return LaelapsEnv(scenario=self.scenario, config=self.config,
+                          settings=dict(self.settings))

@@ -163,6 +163,50 @@ class Scenario:
         stop = _check_stop_time(self._fail, stop_time, self.start_time, self.step_size, key)
         return replace(self, stop_time=stop)
 
+    def with_settings(self, settings: Mapping[str, Any], key: str = "--set") -> Scenario:
+        """A copy with some components' options or parameters changed.
+
+        Parameters
+        ----------
+        settings : mapping of str to value
+            ``"COMPONENT.NAME": value``. NAME is an option (a keyword argument of the
+            component's class; FMUs take none) when the class takes a keyword of that
+            name, else a parameter variable, which needs a real number and is checked
+            against the component's variables when the scenario is built. For example
+            ``{"plant.rolling_toes": True, "controller.pid.d": 20.0}``.
+        key : str
+            Names the source in error messages.
+
+        Raises
+        ------
+        ScenarioError
+            For a name without a component, an unknown component, or a parameter value
+            that is not a finite number.
+        """
+        comps = dict(self.components)
+        for full, value in settings.items():
+            where = f"{key} {full}"
+            name, dot, var = str(full).partition(".")
+            if not dot or not name or not var:
+                self._fail(where, "expected COMPONENT.NAME=VALUE (an option or a parameter "
+                           "of one component)")
+            if name not in comps:
+                self._fail(where, f"names no component {name!r}; expected one of: "
+                           f"{', '.join(comps)}")
+            spec = comps[name]
+            if spec.type is not None and _takes_keyword(
+                    _import_class(self._fail, spec.type, where), var):
+                comps[name] = replace(spec, options={**spec.options, var: value})
+                continue
+            if isinstance(value, bool) or not isinstance(value, int | float) \
+                    or not math.isfinite(value):
+                kind = "its class takes no such option" if spec.type is not None else \
+                    "an FMU takes no options"
+                self._fail(where, f"got {value!r}: {kind}, so this sets a parameter, which "
+                           "expects a finite number")
+            comps[name] = replace(spec, parameters={**spec.parameters, var: float(value)})
+        return replace(self, components=comps)
+
     # ------------------------------------------------------------------ building
     def build(self, record: bool = True) -> Master:
         """Construct the components, check every name, and build the Master.
@@ -747,6 +791,43 @@ def _import_class(fail, path: str | None, key: str) -> type:
     if not (isinstance(obj, type) and issubclass(obj, Component)):
         fail(key, f"{path} is {_describe(obj)}, expected a subclass of cosim.Component")
     return obj
+
+
+def _takes_keyword(factory: Any, name: str) -> bool:
+    """Whether ``factory(...)`` has a keyword argument ``name`` (not only ``**kwargs``)."""
+    try:
+        params = inspect.signature(factory).parameters
+    except (TypeError, ValueError):  # pragma: no cover - builtins without signatures
+        return False
+    p = params.get(name)
+    return p is not None and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
+
+
+def parse_setting(text: str) -> tuple[str, Any]:
+    """``"plant.rolling_toes=true"`` -> ``("plant.rolling_toes", True)``.
+
+    The value is read as a TOML value (``true``, ``20``, ``1e-3``, ``"flat"``, ``[10, -10]``),
+    and taken as a bare string when it is none (``terrain=flat``).
+
+    Raises
+    ------
+    ConfigurationError
+        When there is no ``=``, or no ``COMPONENT.NAME`` before it.
+    """
+    name, eq, raw = text.partition("=")
+    name, raw = name.strip(), raw.strip()
+    comp, dot, var = name.partition(".")
+    if not eq or not comp or not dot or not var or not raw:
+        raise ConfigurationError(f"--set {text!r}: expected COMPONENT.NAME=VALUE, "
+                                 "e.g. plant.rolling_toes=true or controller.pid.d=20")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    items = value if isinstance(value, list) else [value]
+    if not all(isinstance(v, bool | int | float | str) for v in items):
+        value = raw     # a TOML date, time or table: taken as written
+    return name, value
 
 
 def _signature(factory: Any) -> str:

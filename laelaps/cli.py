@@ -19,6 +19,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 PROG = "laelaps"
 EXIT_ERROR = 2
@@ -66,6 +67,36 @@ def episodes_arg(text: str) -> int | str:
             f"expected a whole number or 'all', got {text!r}") from None
 
 
+def setting_arg(text: str) -> tuple[str, Any]:
+    """``--set COMPONENT.NAME=VALUE``: the name and the value (read as TOML, else a string)."""
+    from cosim.errors import ConfigurationError
+    from cosim.scenario import parse_setting
+
+    try:
+        return parse_setting(text)
+    except ConfigurationError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_settings_option(parser: argparse.ArgumentParser) -> None:
+    """``--set``, repeatable: change a scenario component's option or parameter."""
+    parser.add_argument("--set", dest="settings", action="append", type=setting_arg,
+                        default=[], metavar="COMPONENT.NAME=VALUE",
+                        help="change one option (a constructor keyword) or parameter of a "
+                             "scenario component, repeatable: e.g. plant.rolling_toes=true, "
+                             "controller.pid.d=20")
+
+
+def settings_of(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``--set`` pairs as a dict; a name given twice is refused."""
+    out: dict[str, Any] = {}
+    for name, value in getattr(args, "settings", []) or []:
+        if name in out:
+            raise CliError(f"--set {name}: given twice ({out[name]!r} and {value!r})")
+        out[name] = value
+    return out
+
+
 # ---------------------------------------------------------------------- run / demo
 def _seconds(text: str) -> float:
     try:
@@ -88,6 +119,7 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
 def _add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML)")
     add_run_options(parser)
+    add_settings_option(parser)
 
 
 def demo_scenario(root: Path = ROOT) -> Path:
@@ -103,7 +135,7 @@ def demo_scenario(root: Path = ROOT) -> Path:
 def run_command(args: argparse.Namespace) -> int:
     """``laelaps run SCENARIO``: run a scenario file and write its result folder."""
     return run_scenario(Path(args.scenario), Path(args.out), args.stop_time,
-                        progress=not args.no_progress)
+                        progress=not args.no_progress, settings=settings_of(args))
 
 
 DEMO_POLICY = "policies/ramp_up_10.pt"
@@ -146,7 +178,7 @@ def _add_demo_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_scenario(path: Path, out: Path, stop_time: float | None = None,
-                 progress: bool = True) -> int:
+                 progress: bool = True, settings: dict[str, Any] | None = None) -> int:
     """Load, run and save one scenario; print a short summary, then the result folder.
 
     Parameters
@@ -159,6 +191,10 @@ def run_scenario(path: Path, out: Path, stop_time: float | None = None,
         Overrides the scenario's stop time, s.
     progress : bool
         Show the progress bar on stderr (only once a run has lasted a few seconds).
+    settings : dict, optional
+        Component options or parameters changed from the file's (``--set``; see
+        :meth:`cosim.scenario.Scenario.with_settings`); the result folder's scenario
+        copy holds them.
 
     Returns
     -------
@@ -173,6 +209,8 @@ def run_scenario(path: Path, out: Path, stop_time: float | None = None,
     from .results import RunOutcome, make_run_folder, write_results
 
     scenario = read_scenario(path)
+    if settings:
+        scenario = scenario.with_settings(settings)
     if stop_time is not None:
         scenario = scenario.with_stop_time(stop_time, key="--stop-time")
     if out.exists() and not out.is_dir():

@@ -49,7 +49,7 @@ from typing import Any
 
 from cosim.files import write_atomic
 
-from .cli import ALL, CliError, episodes_arg, register
+from .cli import ALL, CliError, add_settings_option, episodes_arg, register, settings_of
 from .rates import homogeneity, wilson_interval
 
 SNAPSHOT_PATTERN = re.compile(r"actor_step_(\d+)\.pt$")
@@ -92,6 +92,7 @@ def _add_select_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--confirm-seed", type=int, default=None, metavar="S",
                         help="seed of the second stage's first episode (default: the one "
                              "after the ranking's seeds)")
+    add_settings_option(parser)
 
 
 def kept_actors(run: Path, from_step: int = 0) -> list[tuple[int, Path]]:
@@ -170,6 +171,7 @@ def _cached(folder: Path, settings: dict[str, Any]) -> dict[str, Any] | None:
     if isinstance(report.get("task"), dict):
         defaults = json.loads(json.dumps(asdict(EnvConfig())))
         report = {**report, "task": {**defaults, **report["task"]}}
+    report = {"settings": {}, **report}    # made before --set existed: the file as written
     same = all(report.get(k) == v for k, v in settings.items())
     return report if same else None
 
@@ -230,7 +232,8 @@ def select_command(args: argparse.Namespace) -> int:
     if not actors:
         raise CliError(f"{run} holds no kept actors (actor_step_*.pt) from step "
                        f"{args.from_step} on: train with --keep-actors")
-    scenario, env_fn = scenario_env(Path(args.scenario), args.time_limit, args.start_jitter)
+    scenario, env_fn = scenario_env(Path(args.scenario), args.time_limit, args.start_jitter,
+                                    settings_of(args))
     count = start_count(scenario, args.start_jitter)
     episodes = count if every else args.episodes
     confirm_episodes = count if every_confirm else args.confirm_episodes
@@ -246,7 +249,8 @@ def select_command(args: argparse.Namespace) -> int:
                        f"{seeds[0]}-{seeds[-1]}; expected fresh seeds")
     for _, path in actors:
         check_policy_fits(str(path), env_fn.config)
-    settings = {"scenario": str(Path(args.scenario).resolve()), "seeds": seeds,
+    settings = {"scenario": str(Path(args.scenario).resolve()),
+                "settings": json.loads(json.dumps(dict(env_fn.settings))), "seeds": seeds,
                 "time_limit": env_fn.config.time_limit, "start_jitter": args.start_jitter}
     settings["starts"] = list(range(count)) if every else None   # None: seeded draws
     # the task as run (agent period, observation, weights, ...): an edited [task] table

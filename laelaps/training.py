@@ -22,19 +22,22 @@ import numpy as np
 
 from cosim.files import write_atomic
 
-from .cli import ALL, CliError, episodes_arg, register
+from .cli import ALL, CliError, add_settings_option, episodes_arg, register, settings_of
 from .rates import wilson_interval
 
 TRAIN_OUT = "runs"
 
 
 def scenario_env(path: Path, time_limit: float | None,
-                 start_jitter: float | None = None) -> tuple[Any, Any]:
+                 start_jitter: float | None = None,
+                 settings: dict[str, Any] | None = None) -> tuple[Any, Any]:
     """The scenario of ``path`` and a picklable factory of its task's env.
 
     The task's settings are the scenario's ``[task]`` table over :class:`EnvConfig`'s
     defaults; the ramp angle is read from the plant's options; ``time_limit`` (s) and
-    ``start_jitter`` (s) override the task's when given (None: keep them).
+    ``start_jitter`` (s) override the task's when given (None: keep them). ``settings``
+    (``--set``) change components' options or parameters, in the returned scenario and in
+    every env the factory builds.
     """
     from agent.env import EnvConfig, ScenarioEnvFactory
     from cosim.scenario import read_scenario
@@ -42,6 +45,8 @@ def scenario_env(path: Path, time_limit: float | None,
     from .results import ramp_angle_rad
 
     scenario = read_scenario(path)
+    if settings:
+        scenario = scenario.with_settings(settings)
     cfg = EnvConfig.from_task(scenario.task, path)
     angle = ramp_angle_rad(scenario, cfg.plant)
     cfg = replace(cfg, ramp_angle_deg=0.0 if angle is None else math.degrees(angle))
@@ -49,7 +54,8 @@ def scenario_env(path: Path, time_limit: float | None,
         cfg = replace(cfg, time_limit=time_limit)
     if start_jitter is not None:
         cfg = replace(cfg, start_jitter=start_jitter)
-    return scenario, ScenarioEnvFactory(str(path.resolve()), cfg)
+    return scenario, ScenarioEnvFactory(str(path.resolve()), cfg,
+                                        tuple(sorted((settings or {}).items())))
 
 
 # ---------------------------------------------------------------------- train
@@ -99,6 +105,7 @@ def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--updates-per-step", type=int, default=None, metavar="N",
                         help="gradient steps per agent step (default 1, the paper's; with "
                              "--resume: the run's own unless given)")
+    add_settings_option(parser)
 
 
 def train_command(args: argparse.Namespace) -> int:
@@ -126,8 +133,10 @@ def train_command(args: argparse.Namespace) -> int:
         if not (source.is_file() or (source / CHECKPOINT_NAME).is_file()):
             raise CliError(f"--init-checkpoint: no checkpoint file or run folder with one at "
                            f"{source}")
-    scenario, env_fn = scenario_env(path, args.time_limit, args.start_jitter)
+    given_settings = settings_of(args)
+    scenario, env_fn = scenario_env(path, args.time_limit, args.start_jitter, given_settings)
     out = Path(args.out) if args.out else Path(TRAIN_OUT) / f"train-{scenario.name}"
+    _check_run_settings(out, given_settings, args.resume)
     base = TrainConfig()
     given = {"seed": args.seed, "actor_delay": args.actor_delay, "ou_sigma": args.noise_sigma,
              "buffer_size": args.buffer_size, "batch_size": args.batch_size,
@@ -148,6 +157,36 @@ def train_command(args: argparse.Namespace) -> int:
     print(f"trained {scenario.name}: best evaluation reward {result_best(result)}")
     print(out.resolve())
     return 0
+
+
+SETTINGS_NAME = "settings.json"
+"""The run folder's record of the ``--set`` settings it was trained with."""
+
+
+def _check_run_settings(out: Path, settings: dict[str, Any], resume: bool) -> None:
+    """Write the run's ``--set`` settings; on a resume, refuse settings that differ.
+
+    A run folder without the file was trained before ``--set`` existed, without any.
+    """
+    from agent.checkpoint import CHECKPOINT_NAME
+
+    record = out / SETTINGS_NAME
+    trained = (out / CHECKPOINT_NAME).is_file()
+    if resume and trained:
+        try:
+            own = json.loads(record.read_text()) if record.is_file() else {}
+        except (OSError, ValueError) as exc:
+            raise CliError(f"{record}: unreadable ({exc}); expected the run's --set "
+                           "settings as JSON") from None
+        if own != json.loads(json.dumps(settings)):
+            shown = " ".join(f"--set {k}={v!r}" for k, v in own.items()) or "no --set"
+            raise CliError(f"--resume: {out} was trained with {shown}; give the same "
+                           f"settings to continue it")
+        return
+    if trained:
+        return              # train() refuses the folder without --resume
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomic(record, json.dumps(settings, indent=2) + "\n")
 
 
 def _run_settings(out: Path) -> dict[str, Any]:
@@ -195,6 +234,7 @@ def _add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
                              "depends on its seed only, so the report is the same")
     parser.add_argument("--out", metavar="DIR", default="runs",
                         help="folder that receives the result folder (default: runs/)")
+    add_settings_option(parser)
 
 
 def start_count(scenario: Any, start_jitter: float) -> int:
@@ -208,7 +248,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
     """Evaluate a policy on seeded episodes; write evaluation.json; print the folder last."""
     folder, report = run_evaluation(args.policy, Path(args.scenario), args.episodes, args.seed,
                                     args.time_limit, args.start_jitter, Path(args.out),
-                                    workers=args.workers)
+                                    workers=args.workers, settings=settings_of(args))
     low, high = report["success_interval"]
     if report.get("all_starts"):
         spread = f"exact: all {report['episodes']} starts"
@@ -225,7 +265,8 @@ def evaluate_command(args: argparse.Namespace) -> int:
 
 def run_evaluation(policy_name: str, scenario_path: Path, episodes: int | str, seed: int = 0,
                    time_limit: float | None = None, start_jitter: float = 0.21,
-                   out: Path = Path("runs"), workers: int = 1) -> tuple[Path, dict[str, Any]]:
+                   out: Path = Path("runs"), workers: int = 1,
+                   settings: dict[str, Any] | None = None) -> tuple[Path, dict[str, Any]]:
     """Evaluate ``policy_name`` (a .pt file or ``"baseline"``); return (folder, report).
 
     The folder (``out/evaluate-<scenario>-<time>``) receives ``evaluation.json`` and each
@@ -242,7 +283,7 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int | str, s
 
     everyone = episodes == ALL
     check_evaluation_options(1 if everyone else episodes, start_jitter, workers)
-    scenario, env_fn = scenario_env(scenario_path, time_limit, start_jitter)
+    scenario, env_fn = scenario_env(scenario_path, time_limit, start_jitter, settings)
     if everyone:
         episodes = start_count(scenario, start_jitter)
     _, label = check_policy_fits(policy_name, env_fn.config)  # before any work
@@ -264,8 +305,8 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int | str, s
         report = summarize(sorted((e for p in parts for e in p["episode"]),
                                   key=lambda e: e["seed"]))
     report.update(policy=label, policy_label=label, scenario=str(scenario_path.resolve()),
-                  time_limit=env_fn.config.time_limit, start_jitter=start_jitter,
-                  all_starts=everyone)
+                  settings=dict(env_fn.settings), time_limit=env_fn.config.time_limit,
+                  start_jitter=start_jitter, all_starts=everyone)
     write_atomic(folder / "evaluation.json", json.dumps(report, indent=2) + "\n")
     return folder, report
 

@@ -17,6 +17,7 @@ from cosim.scenario import (
     ScenarioError,
     _quote,
     load_scenario,
+    parse_setting,
     read_scenario,
 )
 from cosim.toml_writer import dump_toml
@@ -207,6 +208,82 @@ def test_with_stop_time_checks_like_the_file(tmp_path):
     assert sc.with_stop_time(2.5).stop_time == 2.5 and sc.with_stop_time(2.5).n_steps == 250
     with pytest.raises(ScenarioError, match="--stop-time: got -1.0 s, expected a time after"):
         sc.with_stop_time(-1.0, key="--stop-time")
+
+
+class Offset(Component):
+    """shifted = y + offset; ``offset`` is a parameter that the constructor does not take."""
+
+    def __init__(self) -> None:
+        super().__init__([real("offset", "parameter", 0.0, "m"), real("y", "input", 0.0, "m"),
+                          real("shifted", "output", 0.0, "m")])
+
+    def _on_do_step(self, t: float, h: float) -> None:
+        self._values[2] = self._values[1] + self._values[0]
+
+
+def test_with_settings_sets_options_by_keyword_and_parameters_otherwise(tmp_path):
+    text = BASE + f"""
+[components.shift]
+type = "{HERE}:Offset"
+
+[[connect]]
+from = "lag"
+to = "shift"
+"""
+    sc = read_scenario(write(tmp_path, text))
+    changed = sc.with_settings({"lag.tau": 0.5, "lag.gain": 3, "shift.offset": 1})
+    assert changed.components["lag"].options == {"tau": 0.5, "gain": 3}   # Lag(tau, gain)
+    assert changed.components["shift"].parameters == {"offset": 1.0}      # no such keyword
+    assert sc.components["lag"].options == {"tau": 0.25}                  # the original kept
+    master = changed.build()
+    master.initialize(0.0, 1.0)
+    master.run(1.0)
+    arrays = master.recorder.arrays()
+    t, y = arrays["time"], arrays["lag.y"]
+    np.testing.assert_allclose(y, 2.0 * 3.0 * (1.0 - np.exp(-t / 0.5)), atol=1e-12)
+    assert master.get("shift.shifted") == pytest.approx(master.get("lag.y") + 1.0, abs=1e-12)
+    assert changed.resolved()["components"]["shift"]["parameters"] == {"offset": 1.0}
+
+
+@pytest.mark.parametrize("settings, fragments", [
+    ({"lag": 1.0}, ["--set lag", "expected COMPONENT.NAME=VALUE"]),
+    ({"pump.tau": 1.0}, ["--set pump.tau", "names no component 'pump'", "source, lag"]),
+    ({"source.lvl": True}, ["--set source.lvl", "got True", "no such option", "finite number"]),
+    ({"source.lvl": math.nan}, ["--set source.lvl", "finite number"]),
+])
+def test_bad_settings_are_one_line_errors(tmp_path, settings, fragments):
+    sc = read_scenario(write(tmp_path, BASE))
+    with pytest.raises(ScenarioError) as info:
+        sc.with_settings(settings)
+    msg = str(info.value)
+    assert "\n" not in msg and msg.startswith(str(sc.path))
+    for fragment in fragments:
+        assert fragment in msg, msg
+
+
+def test_an_unknown_parameter_setting_is_refused_when_built(tmp_path):
+    sc = read_scenario(write(tmp_path, BASE)).with_settings({"source.lvl": 2.0})
+    with pytest.raises(ScenarioError, match="source has no variable 'lvl'"):
+        sc.build()
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("plant.rolling_toes=true", ("plant.rolling_toes", True)),
+    ("controller.pid.d = 20", ("controller.pid.d", 20)),
+    ("plant.internal_step=2.5e-4", ("plant.internal_step", 2.5e-4)),
+    ("plant.terrain=flat", ("plant.terrain", "flat")),
+    ('plant.terrain="ramp"', ("plant.terrain", "ramp")),
+    ("plant.ramp_angles_deg=[10, -10]", ("plant.ramp_angles_deg", [10, -10])),
+    ("plant.when=1979-05-27", ("plant.when", "1979-05-27")),   # a TOML date: as written
+])
+def test_parse_setting_reads_toml_values(text, expected):
+    assert parse_setting(text) == expected
+
+
+@pytest.mark.parametrize("text", ["plant.rolling_toes", "plant=1", "=1", "plant.x=", ".x=1"])
+def test_parse_setting_refuses_what_is_not_a_setting(text):
+    with pytest.raises(ConfigurationError, match="expected COMPONENT.NAME=VALUE"):
+        parse_setting(text)
 
 
 def test_task_table_is_kept_as_written_and_ignored_by_the_master(tmp_path):

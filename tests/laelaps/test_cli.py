@@ -136,12 +136,29 @@ def test_stop_time_override_and_two_runs_get_two_folders(tmp_path, capsys):
     assert read_scenario(folders[1] / "scenario.toml").stop_time == 0.5
 
 
+def test_set_changes_an_option_and_a_parameter_and_the_folder_records_them(tmp_path, capsys):
+    path = scenario(tmp_path)
+    code, out, _ = run(capsys, "run", path, "--out", tmp_path, "--stop-time", "1",
+                       "--set", "plant.vx=0.25", "--set", "plant.ramp_angle_deg=0")
+    assert code == 0
+    kept = read_scenario(Path(out[-1]) / "scenario.toml").components["plant"]
+    assert kept.parameters["vx"] == 0.25 and kept.options == {"ramp_angle_deg": 0}
+    assert read_scenario(path).components["plant"].parameters["vx"] == 0.5  # file untouched
+    signals = np.load(Path(out[-1]) / "signals.npz")
+    assert signals["plant.body.x"][-1] == pytest.approx(0.25, rel=0.05)  # 1 s at 0.25 m/s
+    with pytest.raises(SystemExit) as info:     # argparse's own one-line error
+        run(capsys, "run", path, "--set", "plant.vx")
+    assert info.value.code == 2
+    assert "--set 'plant.vx': expected COMPONENT.NAME=VALUE" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("argv, fragments", [
     (["run", "{tmp}/none.toml"], ["none.toml: no such file"]),
     (["run", "{tmp}/walk.toml", "--stop-time", "-1"], ["--stop-time: got -1.0 s"]),
     (["run", "{tmp}/walk.toml", "--stop-time", "0.005"], ["whole number of 0.01 s steps"]),
     (["run", "{tmp}/walk.toml", "--out", "{tmp}/walk.toml"], ["--out", "is a file"]),
     (["run", "{tmp}/bad.toml"], ["bad.toml: components.plant.parameters.vw", "has no variable"]),
+    (["run", "{tmp}/walk.toml", "--set", "pump.vx=1"], ["--set pump.vx", "names no component"]),
 ])
 def test_expected_failures_are_one_line_and_exit_2(tmp_path, capsys, argv, fragments):
     scenario(tmp_path)

@@ -169,6 +169,43 @@ def test_evaluate_in_two_processes_gives_the_serial_report(tmp_path, capsys):
     assert main(["evaluate", "baseline", TASK, "--workers", "0"]) == 2
 
 
+def test_set_changes_a_component_in_every_worker_as_the_scenario_file_would(tmp_path, capsys):
+    """``--set controller.pid.d=20`` on the task equals its ``_d20`` copy (which differs in
+    that gain only, tests/laelaps/test_shipped_scenarios.py), with two workers too."""
+    damped = str(ROOT / "scenarios" / "ramp_up_10_minimal_d20.toml")
+    runs = {"file": [damped], "set": [TASK, "--set", "controller.pid.d=20", "--workers", "2"],
+            "plain": [TASK]}
+    reports = {}
+    for name, args in runs.items():
+        assert main(["evaluate", "baseline", *args, "--episodes", "2", "--time-limit", "1",
+                     "--out", str(tmp_path / name)]) == 0
+        reports[name] = json.loads((last_line(capsys) / "evaluation.json").read_text())
+    assert reports["set"]["settings"] == {"controller.pid.d": 20}
+    assert reports["file"]["settings"] == {} == reports["plain"]["settings"]
+
+    def outcome(report):
+        return [{k: v for k, v in e.items() if k != "wall_time"} for e in report["episode"]]
+
+    assert outcome(reports["set"]) == outcome(reports["file"])
+    assert outcome(reports["set"]) != outcome(reports["plain"])
+    assert main(["evaluate", "baseline", TASK, "--set", "controller.pid.d=20", "--set",
+                 "controller.pid.d=30", "--out", str(tmp_path)]) == 2
+    assert "given twice" in capsys.readouterr().err
+
+
+def test_a_run_keeps_its_set_settings_and_a_resume_must_repeat_them(tmp_path, capsys):
+    out = tmp_path / "train"
+    base = ["train", TASK, "--eval-interval", "2", "--serial", "--time-limit", "1",
+            "--out", str(out)]
+    assert main([*base, "--steps", "2", "--set", "controller.pid.d=20"]) == 0
+    assert json.loads((out / "settings.json").read_text()) == {"controller.pid.d": 20}
+    capsys.readouterr()
+    assert main([*base, "--steps", "4", "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert "was trained with --set controller.pid.d=20; give the same settings" in err
+    assert main([*base, "--steps", "4", "--resume", "--set", "controller.pid.d=20"]) == 0
+
+
 def test_the_start_alone_tells_episodes_apart_and_all_runs_each_once(tmp_path, capsys):
     # 0.002 s of jitter at 1 ms: starts 0, 1, 2; six seeds draw some of them twice
     assert main(["evaluate", "baseline", TASK, "--episodes", "6", "--start-jitter", "0.002",
