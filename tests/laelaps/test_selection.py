@@ -80,6 +80,26 @@ def test_select_ranks_kept_actors_and_reuses_their_evaluations(tmp_path, capsys)
     capsys.readouterr()
 
 
+def test_select_reuses_only_evaluations_made_with_the_same_set(tmp_path, capsys):
+    run = _kept_run(tmp_path, 1, (500,))
+    args = ["select", str(run), TASK, "--episodes", "1", "--time-limit", "0.5"]
+    assert main(args) == 0
+    done = run / "selection" / "actor_step_000500" / "evaluation.json"
+    report = json.loads(done.read_text())
+    assert report["settings"] == {}
+    del report["settings"]                  # made before --set existed: the file as written
+    done.write_text(json.dumps(report))
+    first = done.stat().st_mtime_ns
+    assert main(args) == 0
+    assert done.stat().st_mtime_ns == first
+    assert main(args + ["--set", "controller.pid.d=20"]) == 0
+    assert done.stat().st_mtime_ns != first                      # another plant: evaluated again
+    assert json.loads(done.read_text())["settings"] == {"controller.pid.d": 20}
+    table = json.loads((run / "selection.json").read_text())
+    assert table["settings"] == {"controller.pid.d": 20}
+    capsys.readouterr()
+
+
 def test_select_refuses_a_run_without_kept_actors(tmp_path, capsys):
     assert main(["select", str(tmp_path), TASK]) == 2
     assert "no kept actors" in capsys.readouterr().err
