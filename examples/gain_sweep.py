@@ -1,10 +1,11 @@
-"""How does a policy fare as one parameter of a component changes? One evaluation per value.
+"""How does a policy fare as one option or parameter of a component changes? One run each.
 
-For each value, the script writes a copy of the scenario with
-``[components.<component>] parameters`` holding ``<param> = value`` (the scenario's
-other parameters kept), runs ``laelaps evaluate`` on it, and prints a table: episodes
-that reached the end, those of them with |drift| <= 0.05 m, how the others ended, and
-the largest |torque|. The copies and the result folders go under ``--out``.
+For each value the script runs ``laelaps evaluate`` with ``--set <component>.<param>=value``
+(an option when the component's class takes that keyword, else a parameter variable;
+the scenario file is not copied) and prints a table: episodes that reached the end,
+those of them with |drift| <= 0.05 m, how the others ended, and the largest |torque|.
+The result folders go under ``--out``; each ``evaluation.json`` lists the value under
+``settings``.
 
 Run: .venv/bin/python examples/gain_sweep.py POLICY SCENARIO --param pid.d --values 10 20 30
      [--component controller] [--episodes N|all] [--seed 0] [--time-limit S] [--workers N]
@@ -21,39 +22,11 @@ from pathlib import Path
 from typing import Any
 
 from cosim import ConfigurationError
-from cosim.scenario import read_scenario
-from cosim.toml_writer import dump_toml
 from laelaps.cli import CliError, episodes_arg
 from laelaps.selection import score
 from laelaps.training import run_evaluation
 
 DRIFT_OK = 0.05  # m, the issue's end-drift target
-
-
-def variant(scenario: Path, component: str, param: str, value: float, folder: Path) -> Path:
-    """Write ``scenario`` with ``component``'s parameter ``param`` set to ``value``; return it.
-
-    The copy is the scenario as :meth:`cosim.Scenario.resolved` writes it (absolute paths,
-    so it builds the same system from any folder) with the one parameter set.
-
-    Raises
-    ------
-    cosim.ScenarioError
-        If the file is not a valid scenario.
-    ValueError
-        If it has no component ``component``.
-    """
-    data = read_scenario(scenario).resolved()
-    components = data["components"]
-    if component not in components:
-        raise ValueError(f"{scenario} has no component {component!r}; it has "
-                         f"{', '.join(components) or 'none'}")
-    components[component]["parameters"][param] = float(value)
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{scenario.stem}_{param.replace('.', '-')}_{value:g}.toml"
-    path.write_text(dump_toml(data, header=f"{scenario.name} with {component}.{param} = "
-                                            f"{value:g} (examples/gain_sweep.py)"))
-    return path
 
 
 def row(value: float, report: dict[str, Any]) -> str:
@@ -72,11 +45,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("policy", help="trained actor (.pt), or 'baseline'")
     parser.add_argument("scenario", type=Path, help="scenario file of the task (TOML)")
-    parser.add_argument("--param", required=True, help="parameter variable, e.g. pid.d")
+    parser.add_argument("--param", required=True,
+                        help="option or parameter variable, e.g. pid.d or internal_step")
     parser.add_argument("--values", type=float, nargs="+", required=True,
                         help="values to evaluate, in the parameter's unit")
     parser.add_argument("--component", default="controller",
-                        help="component that holds the parameter (default controller)")
+                        help="component that holds it (default controller)")
     parser.add_argument("--episodes", type=episodes_arg, default=10,
                         help="episodes per value, or 'all' (default 10)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the first episode")
@@ -86,18 +60,17 @@ def main(argv: list[str] | None = None) -> int:
                         help="random start, 0..S s of neutral trotting (default 0.21)")
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     parser.add_argument("--out", type=Path, default=Path("runs/gain-sweep"),
-                        help="folder of the scenario copies and results (default runs/gain-sweep)")
+                        help="folder of the results (default runs/gain-sweep)")
     args = parser.parse_args(argv)
     if not all(math.isfinite(v) for v in args.values):
         parser.error(f"--values must be finite numbers, got {args.values}")
     try:
-        paths = [variant(args.scenario, args.component, args.param, v, args.out / "scenarios")
-                 for v in args.values]
         rows = []
-        for value, path in zip(args.values, paths, strict=True):
-            _, report = run_evaluation(args.policy, path, args.episodes, args.seed,
+        for value in args.values:
+            _, report = run_evaluation(args.policy, args.scenario, args.episodes, args.seed,
                                        args.time_limit, args.start_jitter, args.out,
-                                       args.workers)
+                                       args.workers,
+                                       settings={f"{args.component}.{args.param}": value})
             rows.append(row(value, report))
     except (ValueError, ConfigurationError, CliError) as exc:
         print(f"error: {exc}", file=sys.stderr)

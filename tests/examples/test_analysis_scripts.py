@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import importlib.util
 import json
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +12,6 @@ import torch
 
 from agent.checkpoint import export_policy, load_policy, save_checkpoint
 from agent.ddpg import DDPG, Actor, DDPGConfig
-from cosim.scenario import read_scenario
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -229,20 +227,6 @@ def test_stance_damping_refuses_a_bad_step(capsys):
 SCENARIOS = EXAMPLES.parent / "scenarios"
 
 
-def test_gain_sweep_variant_sets_the_parameter_and_keeps_the_rest(tmp_path):
-    sweep = _load("gain_sweep")
-    base = SCENARIOS / "ramp_down_10_minimal_lateral_1s_smooth.toml"
-    path = sweep.variant(base, "controller", "pid.d", 20.0, tmp_path)
-    copy, original = read_scenario(path), read_scenario(base)
-    assert copy.components["controller"].parameters == {
-        "trajectory.centre_rate_limit": 0.5, "pid.d": 20.0}
-    assert copy.components["plant"] == original.components["plant"]
-    controller = replace(copy.components["controller"],
-                         parameters={"trajectory.centre_rate_limit": 0.5})
-    assert controller == original.components["controller"]
-    assert replace(copy, path=original.path, components=original.components) == original
-
-
 def test_gain_sweep_evaluates_each_value(tmp_path, capsys):
     sweep = _load("gain_sweep")
     code = sweep.main(["baseline", str(SCENARIOS / "ramp_down_10_minimal.toml"), "--param",
@@ -253,7 +237,8 @@ def test_gain_sweep_evaluates_each_value(tmp_path, capsys):
             or line.startswith("| 2")]
     assert [r.split(" | ")[0] for r in rows] == ["| 10", "| 20"]
     assert all("0 / 1 = 0.000" in r and "1 time limit" in r for r in rows)
-    assert len(list(tmp_path.glob("evaluate-*/evaluation.json"))) == 2
+    reports = [json.loads(p.read_text()) for p in tmp_path.glob("evaluate-*/evaluation.json")]
+    assert sorted(r["settings"]["controller.pid.d"] for r in reports) == [10.0, 20.0]
 
 
 def test_gain_sweep_refuses_an_unknown_component(tmp_path, capsys):
@@ -261,4 +246,5 @@ def test_gain_sweep_refuses_an_unknown_component(tmp_path, capsys):
     code = sweep.main(["baseline", str(SCENARIOS / "ramp_down_10_minimal.toml"), "--param",
                        "pid.d", "--values", "10", "--component", "ctrl", "--out", str(tmp_path)])
     assert code == 2
-    assert "has no component 'ctrl'; it has plant, controller" in capsys.readouterr().err
+    assert "--set ctrl.pid.d: names no component 'ctrl'; expected one of: plant, controller" \
+        in capsys.readouterr().err
