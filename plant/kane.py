@@ -522,11 +522,11 @@ def _motor(command, speed, model):
 
 
 @njit(cache=True)
-def _toes(p, R, u, S, Jq, wq, nc):
+def _toes(p, R, u, S, Jq, wq, nc, spin):
     """World positions, velocities and world velocity Jacobians of the toe rows (the
-    last NL rows, toe ``leg`` on leg ``leg``): ``G = [I, -R [S]x, R Jq]``; and the
-    angular velocities (world) of the bodies that carry the toes and their Jacobians,
-    ``Gw = [0, R, -R e_y wq]``."""
+    last NL rows, toe ``leg`` on leg ``leg``): ``G = [I, -R [S]x, R Jq]``; and, when
+    ``spin`` is nonzero (else zeros), the angular velocities (world) of the bodies that
+    carry the toes and their Jacobians, ``Gw = [0, R, -R e_y wq]``."""
     nd = u.shape[0]
     first = S.shape[0] - NL
     toe_world = np.zeros((NL, 3))
@@ -545,13 +545,17 @@ def _toes(p, R, u, S, Jq, wq, nc):
             G[leg, i, i] = 1.0
             for k in range(3):
                 G[leg, i, 3 + k] = Rs[i, k]
-                Gw[leg, i, 3 + k] = R[i, k]
             for j in range(nc):
                 G[leg, i, o + j] = RJ[i, j]
-                Gw[leg, i, o + j] = -wq[r, j] * R[i, 1]
         toe_world[leg] = p + _mv(R, S[r])
         toe_vel[leg] = _mv(G[leg], u)
-        toe_omega[leg] = _mv(Gw[leg], u)
+        if spin != 0.0:
+            for i in range(3):
+                for k in range(3):
+                    Gw[leg, i, 3 + k] = R[i, k]
+                for j in range(nc):
+                    Gw[leg, i, o + j] = -wq[r, j] * R[i, 1]
+            toe_omega[leg] = _mv(Gw[leg], u)
     return toe_world, toe_vel, toe_omega, G, Gw
 
 
@@ -641,7 +645,7 @@ def advance(state, torque, h, substeps, model, chain, terrain):
                 Q[o + 2] += tau
                 A[o + 2, o + 2] += h * c_t + h * h * k_t
                 Q[o + 2] -= h * k_t * u[o + 2]
-        toe_world, toe_vel, toe_omega, G, Gw = _toes(p, R, u, S, Jq, wq, nc)
+        toe_world, toe_vel, toe_omega, G, Gw = _toes(p, R, u, S, Jq, wq, nc, model[30])
         F, Fn, gaps, normals, C, K = contact(toe_world, toe_vel, toe_omega, terrain[0],
                                              terrain[1], model[1], model[2], model[3],
                                              model[4], model[5], model[6], model[30])
@@ -680,7 +684,7 @@ def outputs(state, model, chain, terrain, torque, out):
     p, R, q, u = _unpack(state, nc)
     S, Jq, wq, a_bias, omega, alpha_bias, angle = kinematics(R, q, u, chain, nc)
     rows = chain.shape[0]
-    toe_world, toe_vel, toe_omega, G, Gw = _toes(p, R, u, S, Jq, wq, nc)
+    toe_world, toe_vel, toe_omega, G, Gw = _toes(p, R, u, S, Jq, wq, nc, model[30])
     Fn, gaps = contact(toe_world, toe_vel, toe_omega, terrain[0], terrain[1], model[1],
                        model[2], model[3], model[4], model[5], model[6], model[30])[1:3]
     for leg in range(NL):
