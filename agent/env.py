@@ -243,8 +243,7 @@ class LaelapsEnv(gym.Env):
             self.master = master_factory()
         else:
             path = Path(scenario) if scenario is not None else DEFAULT_SCENARIO
-            read = read_scenario(path)
-            self.master = (read.with_settings(settings) if settings else read).build()
+            self.master = read_scenario(path).with_settings(settings or {}).build()
             if config is None:
                 config = EnvConfig.from_task(self.master.scenario.task, path)
         self.config = replace(config or EnvConfig(), **overrides)

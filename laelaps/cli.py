@@ -208,9 +208,7 @@ def run_scenario(path: Path, out: Path, stop_time: float | None = None,
     from .progress import Progress
     from .results import RunOutcome, make_run_folder, write_results
 
-    scenario = read_scenario(path)
-    if settings:
-        scenario = scenario.with_settings(settings)
+    scenario = read_scenario(path).with_settings(settings or {})
     if stop_time is not None:
         scenario = scenario.with_stop_time(stop_time, key="--stop-time")
     if out.exists() and not out.is_dir():

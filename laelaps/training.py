@@ -44,9 +44,7 @@ def scenario_env(path: Path, time_limit: float | None,
 
     from .results import ramp_angle_rad
 
-    scenario = read_scenario(path)
-    if settings:
-        scenario = scenario.with_settings(settings)
+    scenario = read_scenario(path).with_settings(settings or {})
     cfg = EnvConfig.from_task(scenario.task, path)
     angle = ramp_angle_rad(scenario, cfg.plant)
     cfg = replace(cfg, ramp_angle_deg=0.0 if angle is None else math.degrees(angle))
