@@ -169,9 +169,9 @@ class Scenario:
         Parameters
         ----------
         settings : mapping of str to value
-            ``"COMPONENT.NAME": value``. NAME is an option (a keyword argument of the
-            component's class; FMUs take none) when the class takes a keyword of that
-            name, else a parameter variable, which needs a real number and is checked
+            ``"COMPONENT.NAME": value``. NAME is an option when the component's class
+            (``cosim.FmuComponent`` for an FMU) takes a keyword argument of that name,
+            else a parameter variable, which needs a real number and is checked
             against the component's variables when the scenario is built. For example
             ``{"plant.rolling_toes": True, "controller.pid.d": 20.0}``.
         key : str
@@ -194,16 +194,19 @@ class Scenario:
                 self._fail(where, f"names no component {name!r}; expected one of: "
                            f"{', '.join(comps)}")
             spec = comps[name]
-            if spec.type is not None and _takes_keyword(
-                    _import_class(self._fail, spec.type, where), var):
+            if spec.fmu is not None:
+                from .fmu import FmuComponent
+
+                factory: Any = FmuComponent
+            else:
+                factory = _import_class(self._fail, spec.type, where)
+            if _takes_keyword(factory, var):
                 comps[name] = replace(spec, options={**spec.options, var: value})
                 continue
             if isinstance(value, bool) or not isinstance(value, int | float) \
                     or not math.isfinite(value):
-                kind = "its class takes no such option" if spec.type is not None else \
-                    "an FMU takes no options"
-                self._fail(where, f"got {value!r}: {kind}, so this sets a parameter, which "
-                           "expects a finite number")
+                self._fail(where, f"got {value!r}: {_signature(factory)} takes no option "
+                           f"{var!r}, so this sets a parameter, which expects a finite number")
             comps[name] = replace(spec, parameters={**spec.parameters, var: float(value)})
         return replace(self, components=comps)
 

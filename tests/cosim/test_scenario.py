@@ -248,7 +248,8 @@ to = "shift"
 @pytest.mark.parametrize("settings, fragments", [
     ({"lag": 1.0}, ["--set lag", "expected COMPONENT.NAME=VALUE"]),
     ({"pump.tau": 1.0}, ["--set pump.tau", "names no component 'pump'", "source, lag"]),
-    ({"source.lvl": True}, ["--set source.lvl", "got True", "no such option", "finite number"]),
+    ({"source.lvl": True}, ["--set source.lvl", "got True", "Source(level=1.0) takes no option",
+                            "finite number"]),
     ({"source.lvl": math.nan}, ["--set source.lvl", "finite number"]),
 ])
 def test_bad_settings_are_one_line_errors(tmp_path, settings, fragments):
@@ -742,6 +743,8 @@ variables = ["lag.*"]
     try:
         sc = master.scenario
         assert sc.components["lag"].fmu == (tmp_path / "models" / "Lag2.fmu").resolve()
+        changed = sc.with_settings({"lag.k": 3, "lag.validate": True}).components["lag"]
+        assert changed.parameters == {"k": 3.0} and changed.options == {"validate": True}
         names = master.recorder.names
         assert names[:2] == ["lag.y", "lag.z"] and "lag.yu" in names and "lag.k" in names
         # the glob skips the FMU's Integer and String variables
