@@ -32,7 +32,7 @@ from . import kane
 from .kane import chain_row
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, LinkParameters, leg_forward_kinematics
 from .leg import LINK_TO_BASE, rot_z, tendon_energy
-from .options import robot_options
+from .options import robot_options, with_torque_limits
 from .quadruped import body_variables, leg_variables, local_variables
 from .terrain import Terrain, make_terrain
 
@@ -213,6 +213,10 @@ class MinimalPlant(Component):
         full). Default off.
     motor_limits : bool
         Saturation and speed limits (Table I). Default on.
+    hip_torque_limit, knee_torque_limit : float, optional
+        Torque saturation of the hip and knee motors, N.m. Default: the parameters'
+        (50 each, Table I; the real robot's drives give 83.1 and 51.7). The
+        controller clips its command separately (``pid.torque_limit``).
     internal_step : float
         Integration step, s; the communication step must be a whole multiple of it.
         Default 5e-4 (two steps per 1 ms control period; at 1 ms the open-loop trot
@@ -241,12 +245,14 @@ class MinimalPlant(Component):
                  spring_damping: float = 100.0,
                  spring_preload: float = 0.0, stop_stiffness: float = 2.0e5,
                  rotor_inertia: bool = False,
-                 motor_limits: bool = True, internal_step: float = 5.0e-4,
+                 motor_limits: bool = True, hip_torque_limit: float | None = None,
+                 knee_torque_limit: float | None = None, internal_step: float = 5.0e-4,
                  gravity: float = GRAVITY, start_hip: float | None = None,
                  start_knee: float | None = None, start_height: float = 0.0,
                  start_x: float = 0.0, params: LaelapsParameters | None = None,
                  name: str | None = None) -> None:
-        self.params = params or LaelapsParameters()
+        self.params = with_torque_limits(params or LaelapsParameters(), hip_torque_limit,
+                                         knee_torque_limit)
         (self.friction, self.contact_stiffness, self.contact_damping,
          self.friction_zone) = robot_options(
             self.params.contact, friction, contact_stiffness, contact_damping, friction_zone,

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from cosim.errors import ConfigurationError
 
-from .laelaps import ContactParameters
+from .laelaps import ContactParameters, LaelapsParameters
 
 
 def contact_options(contact: ContactParameters, friction: float | None,
@@ -50,3 +51,19 @@ def robot_options(contact: ContactParameters, friction: float | None, stiffness:
                   {"contact_stiffness": stiffness, "friction_zone": zone,
                    "stop_stiffness": stop_stiffness, "gravity": gravity, **positive})
     return values
+
+
+def with_torque_limits(params: LaelapsParameters, hip: float | None, knee: float | None
+                       ) -> LaelapsParameters:
+    """``params`` with the hip and knee motors' torque saturation (N.m) replaced where given.
+
+    Raises a one-line ConfigurationError for a limit that is not a finite number > 0.
+    """
+    if hip is None and knee is None:
+        return params
+    limits = {"hip_torque_limit": params.actuator.hip_torque_limit if hip is None
+              else float(hip),
+              "knee_torque_limit": params.actuator.knee_torque_limit if knee is None
+              else float(knee)}
+    check_options({}, limits)
+    return replace(params, actuator=replace(params.actuator, **limits))

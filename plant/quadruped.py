@@ -18,7 +18,7 @@ from .contact import add_sphere_terrain_pairs
 from .engine import IncrementalSolver, SolverOptions, StepError
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, leg_forward_kinematics
 from .leg import LegHandles, LegOptions, build_leg, rot_link, tendon_energy
-from .options import robot_options
+from .options import robot_options, with_torque_limits
 from .readout import BodyFrames
 from .terrain import Terrain, make_terrain
 
@@ -104,6 +104,8 @@ class ExudynLegged(Component):
                  friction_zone: float | None = None, spring_damping: float = 100.0,
                  spring_preload: float = 0.0, stop_stiffness: float = 2.0e5,
                  rotor_inertia: bool = False, motor_limits: bool = True,
+                 hip_torque_limit: float | None = None,
+                 knee_torque_limit: float | None = None,
                  symbolic_tendon: bool = True,
                  internal_step: float = 5.0e-4, spectral_radius: float = 0.8,
                  modified_newton: bool = True, sparse: bool = True, threads: int = 1,
@@ -117,7 +119,8 @@ class ExudynLegged(Component):
         self.terrain_kind = terrain if isinstance(terrain, str) else "custom"
         self.ramp_angle_deg = float(ramp_angle_deg)
         self.ramp_angles_deg = list(ramp_angles_deg) if ramp_angles_deg else None
-        self.params = params or LaelapsParameters()
+        self.params = with_torque_limits(params or LaelapsParameters(), hip_torque_limit,
+                                         knee_torque_limit)
         if contact_model not in ("pairs", "general"):
             raise ConfigurationError(
                 f"contact_model must be 'pairs' or 'general', got {contact_model!r}")
@@ -579,6 +582,10 @@ class LaelapsPlant(ExudynLegged):
         Add the reflected rotor inertia (gear ratio squared times rotor inertia). Default off.
     motor_limits : bool
         Saturate the torque and enforce the speed limits (Table I). Default on.
+    hip_torque_limit, knee_torque_limit : float, optional
+        Torque saturation of the hip and knee motors, N.m. Default: the parameters'
+        (50 each, Table I; the real robot's drives give 83.1 and 51.7). The
+        controller clips its command separately (``pid.torque_limit``).
     symbolic_tendon : bool
         Evaluate the tendon's force law as an Exudyn symbolic (C++) user function instead
         of a Python callback (the same law; faster). Default on.

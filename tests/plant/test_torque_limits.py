@@ -1,0 +1,51 @@
+"""The plants' hip_torque_limit / knee_torque_limit options reach the dynamics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cosim.errors import ConfigurationError
+from plant import LaelapsPlant, MinimalPlant
+
+from .helpers import STEP, started
+
+PLANTS = {"minimal": MinimalPlant, "exudyn": lambda **kw: LaelapsPlant(reduced=True, **kw)}
+
+
+def kick(make, **limits) -> tuple[np.ndarray, np.ndarray]:
+    """Command far beyond any limit for one step in free flight from rest.
+
+    Returns the applied torques (hip, knee per leg, N.m) and the joint rates reached
+    (rad/s): in weightless flight from rest the rates after one short step grow with the
+    applied torque, linearly.
+    """
+    plant = started(make(start_height=0.5, gravity=1e-9, **limits))
+    names = [f"{leg}.{j}" for leg in plant.legs for j in ("hip", "knee")]
+    for n in names:
+        plant.set(f"{n}.torque", 1000.0 if n.endswith("hip") else -1000.0)
+    plant.do_step(0.0, STEP)
+    applied = np.array([plant.get(f"{n}.torque_applied") for n in names])
+    rates = np.array([plant.get(f"{n}.velocity") for n in names])
+    return applied, rates
+
+
+@pytest.mark.parametrize("kind", PLANTS)
+def test_limits_saturate_the_applied_torque_and_scale_the_motion(kind):
+    make = PLANTS[kind]
+    applied, rates = kick(make, hip_torque_limit=30.0, knee_torque_limit=20.0)
+    assert np.allclose(applied, np.tile([30.0, -20.0], 4))
+    default_applied, default_rates = kick(make)
+    assert np.allclose(default_applied, np.tile([50.0, -50.0], 4))
+    # half the torques, half the rates after one step (linear from rest, no gravity)
+    half_applied, half_rates = kick(make, hip_torque_limit=25.0, knee_torque_limit=25.0)
+    assert np.allclose(half_applied, 0.5 * default_applied)
+    assert np.allclose(half_rates, 0.5 * default_rates, rtol=2e-3, atol=1e-6)
+    assert np.abs(default_rates).min() > 1e-3
+
+
+@pytest.mark.parametrize("kind", PLANTS)
+@pytest.mark.parametrize("bad", [0.0, -5.0, float("nan")])
+def test_a_torque_limit_that_is_not_positive_is_refused(kind, bad):
+    with pytest.raises(ConfigurationError, match="knee_torque_limit must be a finite number > 0"):
+        PLANTS[kind](knee_torque_limit=bad)
