@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import replace
-from typing import Any
+from dataclasses import fields, replace
+from typing import Any, ClassVar
 
 from cosim import Component, ConfigurationError, StepFailed, real
 
@@ -58,6 +58,11 @@ class LaelapsController(Component):
     A NaN or infinite measured angle or velocity cannot give a torque: the step raises
     :class:`cosim.StepFailed` naming the input. A NaN target holds the last command.
     """
+
+    keyword_options: ClassVar[frozenset[str]] = frozenset(
+        f.name for f in fields(ControllerParameters))
+    """The keywords ``**overrides`` takes, for tools that set options by name
+    (``laelaps ... --set controller.derivative=error``)."""
 
     def __init__(self, parameters: ControllerParameters | None = None, *,
                  convention: str = "paper", **overrides: Any) -> None:
@@ -124,7 +129,8 @@ class LaelapsController(Component):
                          q.knee_angle_min, q.knee_angle_max)
         self._phases = [q.phase(leg) for leg in LEGS]
         self._sense_a = q.sense * q.a
-        self._difference = q.derivative == "difference"
+        self._difference = q.derivative in ("difference", "error")
+        self._on_error = q.derivative == "error"
 
     def _clear_state(self) -> None:
         q = self.parameters
@@ -184,7 +190,7 @@ class LaelapsController(Component):
         integral = self._integral
         previous = self._previous if self._started else [u[6 * k + 2 + 2 * (m % 2)]
                                                          for k in range(4) for m in range(2)]
-        difference = self._difference
+        difference, on_error = self._difference, self._on_error
         centres = self._limited_centres(u) if q.centre_rate_limit > 0.0 else None
         out: list[float] = []
         new_held: list[float] = []
@@ -209,6 +215,9 @@ class LaelapsController(Component):
             if difference:
                 hip_rate = (hip_q - previous[m]) / period
                 knee_rate = (knee_q - previous[m + 1]) / period
+                if on_error and self._started:   # minus the set-point's own rate
+                    hip_rate -= (hip - held[m]) / period
+                    knee_rate -= (knee - held[m + 1]) / period
             else:
                 hip_rate = hip_w
                 knee_rate = knee_w

@@ -29,8 +29,11 @@ SEMI_AXES: dict[str, tuple[float, float]] = {
 }
 """Ellipse semi-axes (horizontal a, vertical b), m: the paper's and the reference code's."""
 
-DERIVATIVE_SOURCES: tuple[str, ...] = ("velocity", "difference")
-"""Where the PID's derivative term takes the measurement's rate from."""
+DERIVATIVE_SOURCES: tuple[str, ...] = ("velocity", "difference", "error")
+"""Where the PID's derivative term takes its rate from: the measured velocity, the
+measured angle's backward difference, or the error's backward difference (ros_control's
+``effort_controllers/JointPositionController`` given position commands only, as the
+reference implementation drives its joints)."""
 
 
 @dataclass(frozen=True)
@@ -72,9 +75,12 @@ class ControllerParameters:
         rad/s (Table I: 55 rpm = 5.76, 75 rpm = 7.85).
     period : float
         Control period, s (1 kHz); ``do_step`` must be called with this step size.
-    derivative : {"velocity", "difference"}
-        Derivative term from the measured velocity input, or from the backward
-        difference of the measured angle. Constructor option only (not a variable).
+    derivative : {"velocity", "difference", "error"}
+        Derivative term from the measured velocity input, from the backward difference
+        of the measured angle, or from the backward difference of the error (set-point
+        minus angle, as the reference's ros_control position controllers: the set-point's
+        own rate then acts as a velocity feed-forward). Constructor option only (not a
+        variable).
     hip_start, knee_start : float
         Motor angles held as the last valid command before the first valid IK
         solution, and start values of the measured-angle inputs, rad (the reference's

@@ -5,12 +5,15 @@ Difference equations at sample ``k`` (period ``T``), reference ``r_k``, measured
 
     e_k   = r_k - y_k
     q_k   = w_k                           (derivative from the velocity input), or
-    q_k   = (y_k - y_{k-1}) / T           (backward difference; y_{-1} = y_0)
+    q_k   = (y_k - y_{k-1}) / T           (backward difference; y_{-1} = y_0), or
+    q_k   = -(e_k - e_{k-1}) / T          (the error's backward difference; e_{-1} = e_0)
     I'    = clip(I_{k-1} + i T e_k, -I_max, I_max)
     v_k   = p e_k + I' - d q_k
     u_k   = G(clip(v_k, -tau_max, tau_max), w_k)
 
-The derivative acts on the measurement, so a jump of ``r`` gives no derivative kick.
+With the first two the derivative acts on the measurement, so a jump of ``r`` gives no
+derivative kick; on the error (the reference's ros_control PID), a moving ``r`` adds
+``d dr/dt``: a velocity feed-forward, and a kick of ``d (r_k - r_{k-1}) / T`` on a jump.
 The speed guard ``G`` drops a torque that would accelerate a motor already beyond its
 speed limit: ``G(u, w) = 0`` if ``|w| > w_max`` and ``u w > 0``, else ``u``.
 Anti-windup by clamping (conditional integration): when the limits cut the output in

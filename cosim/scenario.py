@@ -170,7 +170,8 @@ class Scenario:
         ----------
         settings : mapping of str to value
             ``"COMPONENT.NAME": value``. NAME is an option when the component's class
-            (``cosim.FmuComponent`` for an FMU) takes a keyword argument of that name,
+            (``cosim.FmuComponent`` for an FMU) takes a keyword argument of that name
+            (named, or listed in the class's ``keyword_options`` for its ``**kwargs``),
             else a parameter variable, which needs a real number and is checked
             against the component's variables when the scenario is built. For example
             ``{"plant.rolling_toes": True, "controller.pid.d": 20.0}``.
@@ -797,13 +798,17 @@ def _import_class(fail, path: str | None, key: str) -> type:
 
 
 def _takes_keyword(factory: Any, name: str) -> bool:
-    """Whether ``factory(...)`` has a keyword argument ``name`` (not only ``**kwargs``)."""
+    """Whether ``factory(...)`` has a keyword argument ``name``: a named one, or one its
+    ``**kwargs`` declares in the class attribute ``keyword_options`` (a set of names)."""
     try:
         params = inspect.signature(factory).parameters
     except (TypeError, ValueError):  # pragma: no cover - builtins without signatures
         return False
     p = params.get(name)
-    return p is not None and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
+    if p is not None:
+        return p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
+    return (any(q.kind is q.VAR_KEYWORD for q in params.values())
+            and name in getattr(factory, "keyword_options", ()))
 
 
 def parse_setting(text: str) -> tuple[str, Any]:

@@ -175,7 +175,7 @@ def test_nan_measurement_fails_the_step_naming_the_input() -> None:
         c.do_step(0.0, H)
 
 
-@pytest.mark.parametrize("derivative", ["velocity", "difference"])
+@pytest.mark.parametrize("derivative", ["velocity", "difference", "error"])
 def test_state_snapshots_restore_everything(derivative) -> None:
     c = LaelapsController(derivative=derivative, i=500.0)  # a visible integrator
     started(c)
@@ -261,3 +261,50 @@ def test_centre_rate_limit_is_state_and_a_parameter() -> None:
     np.testing.assert_array_equal(run(c, 20), first)
     with pytest.raises(ConfigurationError, match="centre_rate_limit must be >= 0"):
         LaelapsController(centre_rate_limit=-1.0)
+
+
+@pytest.mark.parametrize("derivative", ["velocity", "difference", "error"])
+def test_derivative_sources_give_their_difference_equations(derivative) -> None:
+    # a trotting set-point, a measured angle moving on its own: the torque of each
+    # sample is p e + i-part - d q with q from the chosen source (linear range)
+    c = started(LaelapsController(derivative=derivative, p=50.0, i=0.0, d=0.02))
+    q = c.parameters
+    angles, refs, torques = [], [], []
+    for k in range(40):
+        angle, rate = -0.3 + 0.002 * k, 0.4 + 0.01 * k   # measured knee angle, velocity
+        c.set("LF.knee.angle", angle)
+        c.set("LF.knee.velocity", rate)
+        c.do_step(c.time, H)
+        angles.append(angle)
+        refs.append(c.get("LF.knee.angle_ref"))
+        torques.append(c.get("LF.knee.torque"))
+        assert abs(torques[-1]) < q.torque_limit
+    for k in range(1, 40):
+        e = refs[k] - angles[k]
+        rate = {"velocity": 0.4 + 0.01 * k,
+                "difference": (angles[k] - angles[k - 1]) / H,
+                "error": -(e - (refs[k - 1] - angles[k - 1])) / H}[derivative]
+        assert torques[k] == pytest.approx(q.p * e - q.d * rate, abs=1e-9)
+    # the first sample has no previous one: the difference sources start at rate 0
+    if derivative != "velocity":
+        assert torques[0] == pytest.approx(q.p * (refs[0] - angles[0]), abs=1e-9)
+
+
+def test_constructor_only_fields_are_options_a_setting_can_name() -> None:
+    # --set controller.derivative=error: a ControllerParameters field that **overrides
+    # takes, not a variable
+    from pathlib import Path
+
+    from cosim.scenario import read_scenario
+
+    path = Path(__file__).parents[2] / "scenarios" / "ramp_up_10_minimal.toml"
+    scenario = read_scenario(path).with_settings({"controller.derivative": "error",
+                                                  "controller.pid.d": 20.0})
+    spec = scenario.components["controller"]
+    assert spec.options["derivative"] == "error" and spec.parameters["pid.d"] == 20.0
+    master = scenario.build(record=False)
+    master.initialize()
+    controller = master.components["controller"]
+    assert controller.parameters.derivative == "error" and controller.parameters.d == 20.0
+    with pytest.raises(ConfigurationError, match="derivative must be one of"):
+        read_scenario(path).with_settings({"controller.derivative": "bogus"}).build()

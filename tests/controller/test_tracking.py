@@ -84,3 +84,15 @@ def test_toe_tracking_error_at_the_paper_gains_is_the_velocity_lag() -> None:
 def test_tracking_error_scales_with_the_gait_rate(omega) -> None:
     data, c = trot(omega=omega)
     assert toe_errors(data, c).max() == pytest.approx(velocity_lag_bound(c, 0.05), rel=0.05)
+
+
+def test_derivative_on_the_error_removes_the_velocity_lag() -> None:
+    # the reference's ros_control PID differentiates the error: the set-point's rate
+    # enters as d dr/dt and cancels the d w / p part of the lag, leaving b w / p plus
+    # the inertia's and the sampling's share (measured: 6.0 mm max, 3.3 mm rms)
+    lagging, c = trot(derivative="difference")
+    on_error, _ = trot(derivative="error")
+    e_lag, e_err = toe_errors(lagging, c), toe_errors(on_error, c)
+    assert e_lag.max() == pytest.approx(velocity_lag_bound(c, 0.05), rel=0.05)
+    assert e_err.max() < 0.3 * e_lag.max()
+    assert np.sqrt(np.mean(e_err ** 2)) < 0.25 * np.sqrt(np.mean(e_lag ** 2))
