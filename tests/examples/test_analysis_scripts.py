@@ -248,3 +248,24 @@ def test_gain_sweep_refuses_an_unknown_component(tmp_path, capsys):
     assert code == 2
     assert "--set ctrl.pid.d: names no component 'ctrl'; expected one of: plant, controller" \
         in capsys.readouterr().err
+
+
+def test_leg_loads_carry_the_weight_and_name_bad_input(capsys):
+    # the baseline trot on the start platform for 2 s: averaged over whole gait cycles
+    # the toes' normal forces carry the robot's weight (vertical momentum balance)
+    loads = _load("leg_loads")
+    root = EXAMPLES.parent
+    total = loads.leg_loads(Path("baseline"), root / "scenarios" / "ramp_up_10_minimal_reference.toml",
+                            seed=0, periods=2, settings={})
+    from plant import MinimalPlant
+
+    plant = MinimalPlant()
+    weight = plant._total_mass * plant.gravity
+    carried = float(np.sum(total["force"] / total["n"]))
+    assert carried == pytest.approx(weight, rel=0.05)
+    assert np.all(total["contact"] > 0) and np.all(np.isfinite(total["slip"]))
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert len(lines) == 4 and lines[-1].startswith("all")
+    assert loads.main(["baseline", str(root / "scenarios" / "ramp_up_10_minimal_reference.toml"),
+                       "--periods", "0"]) == 2
+    assert "--periods must be >= 1" in capsys.readouterr().err
