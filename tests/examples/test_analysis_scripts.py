@@ -254,9 +254,8 @@ def test_leg_loads_carry_the_weight_and_name_bad_input(capsys):
     # the baseline trot on the start platform for 2 s: averaged over whole gait cycles
     # the toes' normal forces carry the robot's weight (vertical momentum balance)
     loads = _load("leg_loads")
-    root = EXAMPLES.parent
-    total = loads.leg_loads(Path("baseline"), root / "scenarios" / "ramp_up_10_minimal_reference.toml",
-                            seed=0, periods=2, settings={})
+    task = EXAMPLES.parent / "scenarios" / "ramp_up_10_minimal_reference.toml"
+    total = loads.leg_loads(Path("baseline"), task, seed=0, periods=2, settings={})
     from plant import MinimalPlant
 
     plant = MinimalPlant()
@@ -266,6 +265,5 @@ def test_leg_loads_carry_the_weight_and_name_bad_input(capsys):
     assert np.all(total["contact"] > 0) and np.all(np.isfinite(total["slip"]))
     lines = capsys.readouterr().out.strip().splitlines()
     assert len(lines) == 4 and lines[-1].startswith("all")
-    assert loads.main(["baseline", str(root / "scenarios" / "ramp_up_10_minimal_reference.toml"),
-                       "--periods", "0"]) == 2
+    assert loads.main(["baseline", str(task), "--periods", "0"]) == 2
     assert "--periods must be >= 1" in capsys.readouterr().err
