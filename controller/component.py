@@ -190,7 +190,8 @@ class LaelapsController(Component):
         integral = self._integral
         previous = self._previous if self._started else [u[6 * k + 2 + 2 * (m % 2)]
                                                          for k in range(4) for m in range(2)]
-        difference, on_error = self._difference, self._on_error
+        difference = self._difference
+        ref_rate = self._on_error and self._started   # subtract the set-point's own rate
         centres = self._limited_centres(u) if q.centre_rate_limit > 0.0 else None
         out: list[float] = []
         new_held: list[float] = []
@@ -215,7 +216,7 @@ class LaelapsController(Component):
             if difference:
                 hip_rate = (hip_q - previous[m]) / period
                 knee_rate = (knee_q - previous[m + 1]) / period
-                if on_error and self._started:   # minus the set-point's own rate
+                if ref_rate:
                     hip_rate -= (hip - held[m]) / period
                     knee_rate -= (knee - held[m + 1]) / period
             else:
