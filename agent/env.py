@@ -309,11 +309,14 @@ class LaelapsEnv(gym.Env):
         a = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
         return self._centre_mid + self._centre_half * a
 
-    def _set_action(self, action: np.ndarray) -> None:
+    def apply_action(self, action: np.ndarray) -> None:
+        """Set the controller's ellipse centres for ``action`` without stepping: for tools
+        that step the master themselves, sample by sample (``examples/leg_loads.py``)."""
         for name, value in zip(self._action_names, self.centres(action), strict=True):
             self.master.set(name, float(value))
 
-    def _observe(self) -> np.ndarray:
+    def observe(self) -> np.ndarray:
+        """The observation of the master's present state (float32, the task's order)."""
         m = self.master
         obs = np.array([m.get(n) for n in self._obs_names])
         obs[self._obs_y] -= self._y0
@@ -349,7 +352,7 @@ class LaelapsEnv(gym.Env):
             self._randomize(m, self.np_random)
         n = 0
         if self.config.start_jitter > 0:
-            self._set_action(np.zeros(8))
+            self.apply_action(np.zeros(8))
             n = int(self.np_random.integers(0, self.start_count))
             n = n if chosen is None else chosen
             try:
@@ -364,7 +367,7 @@ class LaelapsEnv(gym.Env):
         self._progress, self._drift = 0.0, 0.0
         self._heading = abs(m.get(self._angle_names[2]))
         self._needs_reset = False
-        return self._observe(), self._info()
+        return self.observe(), self._info()
 
     def _chosen_start(self, options: dict | None) -> int | None:
         """The ``start_steps`` of reset's options, checked (None: draw it)."""
@@ -385,7 +388,7 @@ class LaelapsEnv(gym.Env):
         if action.shape != (8,) or not np.all(np.isfinite(action)):
             raise ValueError(f"action must be 8 finite values in [-1, 1], got {action!r}")
         cfg, m = self.config, self.master
-        self._set_action(action)
+        self.apply_action(action)
         failure = None
         try:
             for _ in range(self._steps_per_action):
@@ -406,7 +409,7 @@ class LaelapsEnv(gym.Env):
             reward -= cfg.fall_penalty
             return obs, float(reward), True, False, self._info(reason="plant failure",
                                                                failure=failure)
-        obs = self._observe()
+        obs = self.observe()
         reason = None
         if abs(roll) > cfg.max_roll:
             reason = "roll"

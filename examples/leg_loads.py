@@ -26,6 +26,7 @@ from cosim.errors import ConfigurationError
 from cosim.scenario import parse_setting
 from laelaps.cli import CliError
 from laelaps.training import check_policy_fits, scenario_env
+from plant.laelaps import LaelapsParameters
 
 LEGS = ("RH", "RF", "LF", "LH")
 TOUCH = 1.0            # N: normal force above which a toe counts as in contact
@@ -82,10 +83,8 @@ def leg_loads(policy_path: Path, scenario: Path, seed: int, periods: int,
         obs, _ = env.reset(seed=seed)
         master, plant = env.master, env.config.plant
         component = master.components[plant]
-        params = getattr(component, "params", None)
-        a = params.actuator if params is not None else None
-        limit = (np.array([a.hip_torque_limit, a.knee_torque_limit]) - 1e-9 if a is not None
-                 else np.array([50.0, 50.0]) - 1e-9)
+        a = getattr(component, "params", LaelapsParameters()).actuator
+        limit = np.array([a.hip_torque_limit, a.knee_torque_limit]) - 1e-9
         steps = round(env.config.agent_period / master.step_size)
         total = new_tally()
         print(f"{label} on {scenario.name}, seed {seed}; per leg: contact share, mean normal "
@@ -94,8 +93,7 @@ def leg_loads(policy_path: Path, scenario: Path, seed: int, periods: int,
             tally = new_tally()
             x0 = master.get(f"{plant}.body.x")
             before = toe_x(component)
-            for name, value in zip(env._action_names, env.centres(policy(obs)), strict=True):
-                master.set(name, float(value))
+            env.apply_action(policy(obs))
             for _ in range(steps):
                 master.step()
                 after = toe_x(component)
@@ -106,7 +104,7 @@ def leg_loads(policy_path: Path, scenario: Path, seed: int, periods: int,
             x = master.get(f"{plant}.body.x")
             print(f"{k + 1:3d} x {x:6.3f} ({x - x0:+.3f}) pitch "
                   f"{master.get(f'{plant}.body.pitch'):+.3f} | {row(tally)}")
-            obs = env._observe()
+            obs = env.observe()
             if abs(master.get(f"{plant}.body.roll")) > env.config.max_roll or \
                     abs(master.get(f"{plant}.body.yaw")) > env.config.max_yaw:
                 print("  (the attitude left the task's limits: stopped)")
