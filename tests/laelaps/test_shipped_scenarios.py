@@ -50,3 +50,23 @@ def test_damped_variant_differs_from_its_base_in_the_pid_d_gain_only(path):
     assert isinstance(controller, LaelapsController)
     master.initialize(0.0)
     assert controller.parameters.d == 20.0
+
+
+LATERAL_REFERENCE = sorted(p for p in SCENARIOS if p.stem.endswith("_lateral_reference"))
+LATERAL_TASK = {"observe": ["roll", "pitch", "yaw", "wx", "wy", "wz", "y", "vy"],
+                "agent_period": 1.0, "time_limit": 60.0, "start_jitter": 0.21}
+
+
+def test_there_are_lateral_reference_variants():
+    assert len(LATERAL_REFERENCE) == 6
+
+
+@pytest.mark.parametrize("path", LATERAL_REFERENCE, ids=[p.stem for p in LATERAL_REFERENCE])
+def test_lateral_reference_variant_differs_from_its_base_in_the_task_only(path):
+    # scenarios/*_lateral_reference.toml: the *_reference.toml task observing y and vy
+    variant = read_scenario(path)
+    base = read_scenario(path.with_name(path.stem.replace("_lateral_reference", "_reference")
+                                        + ".toml"))
+    assert variant.task == LATERAL_TASK
+    assert base.task == {}
+    assert replace(variant, path=base.path, description=base.description, task={}) == base
