@@ -138,16 +138,17 @@ def run_command(args: argparse.Namespace) -> int:
                         progress=not args.no_progress, settings=settings_of(args))
 
 
-DEMO_POLICY = "policies/ramp_up_10.pt"
-DEMO_TASK = "scenarios/ramp_up_10_minimal.toml"
+DEMO_POLICY = "policies/ramp_up_10_reference.pt"
+DEMO_TASK = "scenarios/ramp_up_10_minimal_reference.toml"
 DEMO_TIME_LIMIT = 60.0  # s of simulated time for the demo episode
 
 
 def demo_command(args: argparse.Namespace) -> int:
     """``laelaps demo``: the shipped up-ramp policy climbing, else the open-loop trot.
 
-    With ``policies/ramp_up_10.pt`` shipped, one evaluation episode of it on the 10 deg
-    up-ramp task (and its figures); ``--open-loop`` (or no policy) runs DEMO_SCENARIO.
+    With DEMO_POLICY shipped (the paper's up-ramp task trained on the reference
+    implementation's controller), one evaluation episode of it on the 10 deg up-ramp task
+    DEMO_TASK (and its figures); ``--open-loop`` (or no policy) runs DEMO_SCENARIO.
     """
     policy = ROOT / DEMO_POLICY
     if policy.is_file() and not args.open_loop and args.stop_time is None:

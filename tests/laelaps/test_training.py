@@ -87,7 +87,7 @@ def test_demo_runs_the_shipped_policy_when_there_is_one(tmp_path, capsys, monkey
     (root / "scenarios").mkdir()
     shutil.copy(ROOT / cli.DEMO_TASK, root / cli.DEMO_TASK)
     torch.manual_seed(0)
-    export_policy(Actor(6, 8, (16, 16)), root / "policies" / "ramp_up_10.pt")
+    export_policy(Actor(6, 8, (16, 16)), root / cli.DEMO_POLICY)
     monkeypatch.setattr(cli, "ROOT", root)
     monkeypatch.setattr(cli, "DEMO_TIME_LIMIT", 1.0)
     assert main(["demo", "--out", str(tmp_path / "out")]) == 0
