@@ -259,7 +259,7 @@ def test_leg_loads_carry_the_weight_and_name_bad_input(capsys):
     from plant import MinimalPlant
 
     plant = MinimalPlant()
-    weight = plant._total_mass * plant.gravity
+    weight = plant.params.total_mass * plant.gravity
     carried = float(np.sum(total["force"] / total["n"]))
     assert carried == pytest.approx(weight, rel=0.05)
     assert np.all(total["contact"] > 0) and np.all(np.isfinite(total["slip"]))
