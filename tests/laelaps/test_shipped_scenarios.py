@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from agent.env import EnvConfig
 from controller import LaelapsController
 from cosim import load_scenario
 from cosim.scenario import read_scenario
@@ -70,3 +71,24 @@ def test_lateral_reference_variant_differs_from_its_base_in_the_task_only(path):
     assert variant.task == LATERAL_TASK
     assert base.task == {}
     assert replace(variant, path=base.path, description=base.description, task={}) == base
+
+
+DRIFT5 = sorted(p for p in SCENARIOS if p.stem.endswith("_lateral_drift5_reference"))
+
+
+def test_there_are_drift_weight_variants():
+    assert len(DRIFT5) == 2
+
+
+@pytest.mark.parametrize("path", DRIFT5, ids=[p.stem for p in DRIFT5])
+def test_drift_weight_variant_differs_from_its_base_in_the_drift_weight_only(path):
+    # scenarios/*_lateral_drift5_reference.toml: the lateral reference task, w_d 5
+    variant = read_scenario(path)
+    base = read_scenario(path.with_name(
+        path.stem.replace("_lateral_drift5_reference", "_lateral_reference") + ".toml"))
+    assert variant.task == {**base.task, "w_drift": 5.0}
+    assert replace(variant, path=base.path, description=base.description,
+                   task=base.task) == base
+    # the task the environment builds takes the weight
+    assert EnvConfig.from_task(variant.task, path).w_drift == 5.0
+    assert EnvConfig.from_task(base.task, path).w_drift == 2.0
