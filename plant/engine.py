@@ -174,9 +174,11 @@ class IncrementalSolver:
 
         A step that Exudyn cannot complete (Newton stalling on a foot impact) is retried
         from the same start with a quarter of the internal step, then additionally with
-        the contact switching tolerance raised to ``retry_tolerance``; only when all fail
-        does :class:`StepError` reach the caller. The retries depend on the state alone,
-        so runs stay deterministic; ``retries`` counts them.
+        the contact switching tolerance raised to ``retry_tolerance``, then the same two
+        with a sixteenth of the internal step; only when all fail does :class:`StepError`
+        reach the caller. The retries depend on the state alone, so runs stay
+        deterministic, and a step that needs none is integrated as before; ``retries``
+        adds up the failed attempts that a later one made good.
         """
         sd = self.mbs.systemData
         cur = exu.ConfigurationType.Current
@@ -190,7 +192,8 @@ class IncrementalSolver:
                 self.solver.conv.jacobianUpdateRequested = False
             if self._solve(end_time) is None:
                 return
-        attempts = ((n, 1.0), (4 * n, 1.0), (4 * n, self.options.retry_tolerance))
+        tol = self.options.retry_tolerance
+        attempts = ((n, 1.0), (4 * n, 1.0), (4 * n, tol), (16 * n, 1.0), (16 * n, tol))
         first = 0 if self._restart else 1
         error = ""
         for i, (steps, tolerance) in enumerate(attempts[first:], start=first):

@@ -462,6 +462,12 @@ class ExudynLegged(Component):
     def _on_terminate(self) -> None:
         self._solver.finalize()
 
+    @property
+    def solver_retries(self) -> int:
+        """Failed Exudyn step attempts that a retry with a smaller step made good, since
+        the plant was built (:meth:`plant.engine.IncrementalSolver.advance`)."""
+        return self._solver.retries
+
     # ------------------------------------------------------------------ physics
     def body_list(self) -> list[int]:
         """Object indices of every rigid body of the model."""
