@@ -301,12 +301,15 @@ def test_the_shipped_down_ramp_actors_reach_the_end_with_d_20(tmp_path, capsys, 
     ("ramp_down_10_reference.pt", "ramp_down_10_minimal_reference.toml", "1"),
     ("ramp_up_10_lateral_reference.pt", "ramp_up_10_minimal_lateral_reference.toml", "0"),
     ("ramp_down_10_lateral_reference.pt", "ramp_down_10_minimal_lateral_reference.toml", "1"),
+    ("ramp_down_10_lateral_drift5_reference.pt", "ramp_down_10_minimal_lateral_reference.toml",
+     "1"),
 ])
 def test_the_shipped_reference_controller_actors_reach_the_end(tmp_path, capsys, policy,
                                                                scenario, seed):
-    # docs/results.md, "Fourteenth session" and "Fifteenth session": trained on the
-    # reference implementation's controller (scenarios/*_reference.toml) at d 10, the
-    # lateral ones observing y and vy too; the seeds are reported ones
+    # docs/results.md, "Fourteenth" to "Sixteenth session": trained on the reference
+    # implementation's controller (scenarios/*_reference.toml) at d 10, the lateral ones
+    # observing y and vy too (drift5: trained with the drift weight 5, evaluated on the
+    # paper's task); the seeds are reported ones
     assert main(["evaluate", str(ROOT / "policies" / policy), str(ROOT / "scenarios" / scenario),
                  "--episodes", "1", "--seed", seed, "--out", str(tmp_path)]) == 0
     ep = json.loads((last_line(capsys) / "evaluation.json").read_text())["episode"][0]
