@@ -84,6 +84,12 @@ class SolverOptions:
             raise ConfigurationError(f"threads must be >= 1, got {self.threads}")
 
 
+MIN_STEP_DIVISOR = 64.0
+"""Exudyn's adaptive step reduction stops at ``internal_step`` / this."""
+LAST_RETRY_MIN_STEP_DIVISOR = 1024.0
+"""The same on the last retries of a failed step: room for 16 halvings."""
+
+
 def simulation_settings(opts: SolverOptions) -> exu.SimulationSettings:
     """Exudyn settings for incremental implicit stepping without any file output."""
     s = exu.SimulationSettings()
@@ -93,7 +99,7 @@ def simulation_settings(opts: SolverOptions) -> exu.SimulationSettings:
     ti.verboseMode = 0
     ti.stepInformation = 0
     ti.adaptiveStep = bool(opts.adaptive_step)
-    ti.minimumStepSize = opts.internal_step / 64.0
+    ti.minimumStepSize = opts.internal_step / MIN_STEP_DIVISOR
     ti.generalizedAlpha.spectralRadius = float(opts.spectral_radius)
     ti.generalizedAlpha.computeInitialAccelerations = True
     ti.generalizedAlpha.resetAccelerations = False
@@ -175,8 +181,9 @@ class IncrementalSolver:
         A step that Exudyn cannot complete (Newton stalling on a foot impact) is retried
         from the same start with a quarter of the internal step, then additionally with
         the contact switching tolerance raised to ``retry_tolerance``, then the same two
-        with a sixteenth of the internal step; only when all fail does :class:`StepError`
-        reach the caller. The retries depend on the state alone, so runs stay
+        with a sixteenth of the internal step, last with Exudyn's own step halving allowed
+        down to ``internal_step / 1024`` instead of ``/ 64``; only when all fail does
+        :class:`StepError` reach the caller. The retries depend on the state alone, so runs stay
         deterministic, and a step that needs none is integrated as before; ``retries``
         adds up the failed attempts that a later one made good.
         """
@@ -193,16 +200,24 @@ class IncrementalSolver:
             if self._solve(end_time) is None:
                 return
         tol = self.options.retry_tolerance
-        attempts = ((n, 1.0), (4 * n, 1.0), (4 * n, tol), (16 * n, 1.0), (16 * n, tol))
+        normal, last = MIN_STEP_DIVISOR, LAST_RETRY_MIN_STEP_DIVISOR
+        attempts = ((n, 1.0, normal), (4 * n, 1.0, normal), (4 * n, tol, normal),
+                    (16 * n, 1.0, normal), (16 * n, tol, normal), (n, 1.0, last),
+                    (4 * n, tol, last))
         first = 0 if self._restart else 1
         error = ""
-        for i, (steps, tolerance) in enumerate(attempts[first:], start=first):
-            self._restart_from(state, acc, start, end_time, steps, tolerance)
-            error = self._solve(end_time)
-            if error is None:
-                self.retries += i
-                self._restart = i > 0  # go back to the normal internal step
-                return
+        try:
+            for i, (steps, tolerance, divisor) in enumerate(attempts[first:], start=first):
+                self.settings.timeIntegration.minimumStepSize = (self.options.internal_step
+                                                                 / divisor)
+                self._restart_from(state, acc, start, end_time, steps, tolerance)
+                error = self._solve(end_time)
+                if error is None:
+                    self.retries += i
+                    self._restart = i > 0  # go back to the normal internal step
+                    return
+        finally:
+            self.settings.timeIntegration.minimumStepSize = self.options.internal_step / normal
         self.solver.it.currentTime = start
         raise StepError(error)
 
