@@ -296,24 +296,39 @@ def test_the_shipped_down_ramp_actors_reach_the_end_with_d_20(tmp_path, capsys, 
     assert ep["max_torque"] <= 50.0 + 1e-9
 
 
-@pytest.mark.parametrize("policy, scenario, seed", [
-    ("ramp_up_10_reference.pt", "ramp_up_10_minimal_reference.toml", "0"),
-    ("ramp_down_10_reference.pt", "ramp_down_10_minimal_reference.toml", "1"),
-    ("ramp_up_10_lateral_reference.pt", "ramp_up_10_minimal_lateral_reference.toml", "0"),
-    ("ramp_down_10_lateral_reference.pt", "ramp_down_10_minimal_lateral_reference.toml", "1"),
+# (policy, scenario, least ends of 5, least of those within 0.05 m). The trot is chaotic:
+# a single episode moves with the CPU the numbers are computed on (docs/results.md,
+# "Sixteenth session"), so each actor is held to a count over seeds 0-4 that its exact rate
+# over all 211 starts meets with a chance of 99 % or more on any machine.
+REFERENCE_ACTORS = [
+    ("ramp_up_10_reference.pt", "ramp_up_10_minimal_reference.toml", 4, 0),  # 209/211
+    ("ramp_down_10_reference.pt", "ramp_down_10_minimal_reference.toml", 2, 0),  # 183/211
+    # 208/211, 177 within
+    ("ramp_up_10_lateral_reference.pt", "ramp_up_10_minimal_lateral_reference.toml", 4, 2),
+    # 203/211, 137 within
+    ("ramp_down_10_lateral_reference.pt", "ramp_down_10_minimal_lateral_reference.toml", 3, 1),
+    # 211/211, 167 within
+    ("ramp_up_10_lateral_drift5_reference.pt", "ramp_up_10_minimal_lateral_reference.toml",
+     4, 2),
+    # 208/211, 190 within
     ("ramp_down_10_lateral_drift5_reference.pt", "ramp_down_10_minimal_lateral_reference.toml",
-     "1"),
-])
+     4, 3),
+]
+
+
+@pytest.mark.parametrize("policy, scenario, ends, within", REFERENCE_ACTORS,
+                         ids=[a[0].removesuffix(".pt") for a in REFERENCE_ACTORS])
 def test_the_shipped_reference_controller_actors_reach_the_end(tmp_path, capsys, policy,
-                                                               scenario, seed):
+                                                               scenario, ends, within):
     # docs/results.md, "Fourteenth" to "Sixteenth session": trained on the reference
     # implementation's controller (scenarios/*_reference.toml) at d 10, the lateral ones
     # observing y and vy too (drift5: trained with the drift weight 5, evaluated on the
-    # paper's task); the seeds are reported ones
+    # paper's task); seeds 0-4 are reported ones
     assert main(["evaluate", str(ROOT / "policies" / policy), str(ROOT / "scenarios" / scenario),
-                 "--episodes", "1", "--seed", seed, "--out", str(tmp_path)]) == 0
-    ep = json.loads((last_line(capsys) / "evaluation.json").read_text())["episode"][0]
-    assert ep["success"] and ep["reason"] == "goal" and ep["sim_time"] < 25.0
-    assert ep["max_torque"] <= 50.0 + 1e-9
-    if "lateral" in policy:  # these seeds end within the drift target
-        assert abs(ep["drift"]) <= 0.05
+                 "--episodes", "5", "--seed", "0", "--out", str(tmp_path)]) == 0
+    episodes = json.loads((last_line(capsys) / "evaluation.json").read_text())["episode"]
+    goals = [ep for ep in episodes if ep["success"] and ep["reason"] == "goal"]
+    assert len(goals) >= ends, [(ep["seed"], ep["reason"]) for ep in episodes]
+    assert all(ep["sim_time"] < 25.0 for ep in goals)
+    assert sum(abs(ep["drift"]) <= 0.05 for ep in goals) >= within
+    assert all(ep["max_torque"] <= 50.0 + 1e-9 for ep in episodes)
