@@ -307,10 +307,10 @@ REFERENCE_ACTORS = [
     ("ramp_up_10_lateral_reference.pt", "ramp_up_10_minimal_lateral_reference.toml", 4, 2),
     # 203/211, 137 within
     ("ramp_down_10_lateral_reference.pt", "ramp_down_10_minimal_lateral_reference.toml", 3, 1),
-    # 211/211, 167 within
+    # 206/211, 196 within
     ("ramp_up_10_lateral_drift5_reference.pt", "ramp_up_10_minimal_lateral_reference.toml",
-     4, 2),
-    # 208/211, 190 within
+     4, 3),
+    # 210/211, 201 within
     ("ramp_down_10_lateral_drift5_reference.pt", "ramp_down_10_minimal_lateral_reference.toml",
      4, 3),
 ]
