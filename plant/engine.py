@@ -206,23 +206,18 @@ class IncrementalSolver:
                     (4 * n, tol, last))
         first = 0 if self._restart else 1
         error = ""
-        try:
-            for i, (steps, tolerance, divisor) in enumerate(attempts[first:], start=first):
-                self.settings.timeIntegration.minimumStepSize = (self.options.internal_step
-                                                                 / divisor)
-                self._restart_from(state, acc, start, end_time, steps, tolerance)
-                error = self._solve(end_time)
-                if error is None:
-                    self.retries += i
-                    self._restart = i > 0  # go back to the normal internal step
-                    return
-        finally:
-            self.settings.timeIntegration.minimumStepSize = self.options.internal_step / normal
+        for i, (steps, tolerance, divisor) in enumerate(attempts[first:], start=first):
+            self._restart_from(state, acc, start, end_time, steps, tolerance, divisor)
+            error = self._solve(end_time)
+            if error is None:
+                self.retries += i
+                self._restart = i > 0  # the next step restarts with the normal settings
+                return
         self.solver.it.currentTime = start
         raise StepError(error)
 
     def _restart_from(self, state, acc, start: float, end_time: float, steps: int,
-                      tolerance: float) -> None:
+                      tolerance: float, min_step_divisor: float) -> None:
         sd = self.mbs.systemData
         for config in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
             sd.SetSystemState(state, configuration=config)
@@ -232,6 +227,7 @@ class IncrementalSolver:
         ti.endTime = float(end_time)
         ti.numberOfSteps = steps
         ti.discontinuous.iterationTolerance = tolerance
+        ti.minimumStepSize = self.options.internal_step / min_step_divisor
         self.solver.InitializeSolverInitialConditions(self.mbs, self.settings)
         self.solver.it.endTime = float(end_time)
 
