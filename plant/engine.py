@@ -87,7 +87,7 @@ class SolverOptions:
 MIN_STEP_DIVISOR = 64.0
 """Exudyn's adaptive step reduction stops at ``internal_step`` / this."""
 LAST_RETRY_MIN_STEP_DIVISOR = 1024.0
-"""The same on the last retries of a failed step: room for 16 halvings."""
+"""The same on the last retries of a failed step: ten halvings of the internal step."""
 
 
 def simulation_settings(opts: SolverOptions) -> exu.SimulationSettings:
