@@ -70,7 +70,14 @@ def test_lateral_reference_variant_differs_from_its_base_in_the_task_only(path):
                                         + ".toml"))
     assert variant.task == LATERAL_TASK
     assert base.task == {}
-    assert replace(variant, path=base.path, description=base.description, task={}) == base
+    assert_differs_only_in(variant, base, task=variant.task)
+
+
+def assert_differs_only_in(variant, base, **fields):
+    """The variant equals its base once ``fields`` (of the scenario record) take the
+    variant's values and the path and description are the base's."""
+    restored = {name: getattr(base, name) for name in fields}
+    assert replace(variant, path=base.path, description=base.description, **restored) == base
 
 
 DRIFT5 = sorted(p for p in SCENARIOS if p.stem.endswith("_lateral_drift5_reference"))
@@ -87,8 +94,30 @@ def test_drift_weight_variant_differs_from_its_base_in_the_drift_weight_only(pat
     base = read_scenario(path.with_name(
         path.stem.replace("_lateral_drift5_reference", "_lateral_reference") + ".toml"))
     assert variant.task == {**base.task, "w_drift": 5.0}
-    assert replace(variant, path=base.path, description=base.description,
-                   task=base.task) == base
+    assert_differs_only_in(variant, base, task=variant.task)
     # the task the environment builds takes the weight
     assert EnvConfig.from_task(variant.task, path).w_drift == 5.0
     assert EnvConfig.from_task(base.task, path).w_drift == 2.0
+
+
+KNEE42 = sorted(p for p in SCENARIOS if p.stem.endswith("_knee42_reference"))
+
+
+def test_there_are_derated_knee_variants():
+    assert len(KNEE42) == 1
+
+
+@pytest.mark.parametrize("path", KNEE42, ids=[p.stem for p in KNEE42])
+def test_derated_knee_variant_differs_from_its_base_in_the_knee_limit_only(path):
+    # scenarios/*_knee42_reference.toml: the reference task on knees derated to 42 N.m
+    variant = read_scenario(path)
+    base = read_scenario(path.with_name(path.stem.replace("_knee42_reference", "_reference")
+                                        + ".toml"))
+    plant, base_plant = variant.components["plant"], base.components["plant"]
+    assert plant.options == {**base_plant.options, "knee_torque_limit": 42.0}
+    assert replace(plant, options=base_plant.options) == base_plant
+    assert_differs_only_in(variant, base, components=variant.components)
+    # the plant saturates its knees there, its hips at Table I's 50 N.m
+    model = variant.build(record=False).components["plant"]
+    assert model.params.actuator.knee_torque_limit == 42.0
+    assert model.params.actuator.hip_torque_limit == 50.0
