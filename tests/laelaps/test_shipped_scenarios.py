@@ -104,7 +104,7 @@ KNEE42 = sorted(p for p in SCENARIOS if p.stem.endswith("_knee42_reference"))
 
 
 def test_there_are_derated_knee_variants():
-    assert len(KNEE42) == 1
+    assert len(KNEE42) == 2
 
 
 @pytest.mark.parametrize("path", KNEE42, ids=[p.stem for p in KNEE42])
