@@ -313,17 +313,24 @@ REFERENCE_ACTORS = [
     # 210/211, 201 within
     ("ramp_down_10_lateral_drift5_reference.pt", "ramp_down_10_minimal_lateral_reference.toml",
      4, 3),
+    # 209/211, 153 within (trained on knees derated to 42 N.m; evaluated on Table I's 50)
+    ("ramp_up_10_lateral_knee42_reference.pt", "ramp_up_10_minimal_lateral_reference.toml",
+     4, 1),
+    # the same 10 deg actor up the 15 deg ramp: 193/211 (18 drift past 0.2 m on the slope)
+    ("ramp_up_10_lateral_knee42_reference.pt", "ramp_up_15_minimal_lateral_reference.toml",
+     3, 0),
 ]
 
 
 @pytest.mark.parametrize("policy, scenario, ends, within", REFERENCE_ACTORS,
-                         ids=[a[0].removesuffix(".pt") for a in REFERENCE_ACTORS])
+                         ids=[f"{a[0].removesuffix('.pt')}-{a[1].removesuffix('.toml')}"
+                              for a in REFERENCE_ACTORS])
 def test_the_shipped_reference_controller_actors_reach_the_end(tmp_path, capsys, policy,
                                                                scenario, ends, within):
-    # docs/results.md, "Fourteenth" to "Sixteenth session": trained on the reference
+    # docs/results.md, "Fourteenth" to "Seventeenth session": trained on the reference
     # implementation's controller (scenarios/*_reference.toml) at d 10, the lateral ones
-    # observing y and vy too (drift5: trained with the drift weight 5, evaluated on the
-    # paper's task); seeds 0-4 are reported ones
+    # observing y and vy too (drift5: trained with the drift weight 5, knee42: and on
+    # derated knees; evaluated on the paper's task); seeds 0-4 are reported ones
     assert main(["evaluate", str(ROOT / "policies" / policy), str(ROOT / "scenarios" / scenario),
                  "--episodes", "5", "--seed", "0", "--out", str(tmp_path)]) == 0
     episodes = json.loads((last_line(capsys) / "evaluation.json").read_text())["episode"]
