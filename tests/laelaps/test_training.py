@@ -313,10 +313,10 @@ REFERENCE_ACTORS = [
     # 210/211, 201 within
     ("ramp_down_10_lateral_drift5_reference.pt", "ramp_down_10_minimal_lateral_reference.toml",
      4, 3),
-    # 209/211, 153 within (trained on knees derated to 42 N.m; evaluated on Table I's 50)
+    # 210/211, 163 within (trained on knees derated to 42 N.m; evaluated on Table I's 50)
     ("ramp_up_10_lateral_knee42_reference.pt", "ramp_up_10_minimal_lateral_reference.toml",
      4, 1),
-    # the same 10 deg actor up the 15 deg ramp: 193/211 (18 drift past 0.2 m on the slope)
+    # the same 10 deg actor up the 15 deg ramp: 204/211 (6 drift past 0.2 m, 1 yaw)
     ("ramp_up_10_lateral_knee42_reference.pt", "ramp_up_15_minimal_lateral_reference.toml",
      3, 0),
 ]
