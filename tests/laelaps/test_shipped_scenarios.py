@@ -70,12 +70,12 @@ def test_lateral_reference_variant_differs_from_its_base_in_the_task_only(path):
                                         + ".toml"))
     assert variant.task == LATERAL_TASK
     assert base.task == {}
-    assert_differs_only_in(variant, base, task=variant.task)
+    assert_differs_only_in(variant, base, "task")
 
 
-def assert_differs_only_in(variant, base, **fields):
-    """The variant equals its base once ``fields`` (of the scenario record) take the
-    variant's values and the path and description are the base's."""
+def assert_differs_only_in(variant, base, *fields):
+    """The variant equals its base once its ``fields`` (names of the scenario record's
+    fields), path and description are set to the base's."""
     restored = {name: getattr(base, name) for name in fields}
     assert replace(variant, path=base.path, description=base.description, **restored) == base
 
@@ -94,7 +94,7 @@ def test_drift_weight_variant_differs_from_its_base_in_the_drift_weight_only(pat
     base = read_scenario(path.with_name(
         path.stem.replace("_lateral_drift5_reference", "_lateral_reference") + ".toml"))
     assert variant.task == {**base.task, "w_drift": 5.0}
-    assert_differs_only_in(variant, base, task=variant.task)
+    assert_differs_only_in(variant, base, "task")
     # the task the environment builds takes the weight
     assert EnvConfig.from_task(variant.task, path).w_drift == 5.0
     assert EnvConfig.from_task(base.task, path).w_drift == 2.0
@@ -116,7 +116,7 @@ def test_derated_knee_variant_differs_from_its_base_in_the_knee_limit_only(path)
     plant, base_plant = variant.components["plant"], base.components["plant"]
     assert plant.options == {**base_plant.options, "knee_torque_limit": 42.0}
     assert replace(plant, options=base_plant.options) == base_plant
-    assert_differs_only_in(variant, base, components=variant.components)
+    assert_differs_only_in(variant, base, "components")
     # the plant saturates its knees there, its hips at Table I's 50 N.m
     model = variant.build(record=False).components["plant"]
     assert model.params.actuator.knee_torque_limit == 42.0
