@@ -15,6 +15,13 @@ from cosim.scenario import read_scenario
 SCENARIOS = sorted((Path(__file__).resolve().parents[2] / "scenarios").glob("*.toml"))
 
 
+def read_variant_and_base(path, suffix, base_suffix):
+    """A variant scenario file and its base: the file whose name ends in ``base_suffix``
+    where the variant's ends in ``suffix``."""
+    base = path.with_name(path.stem.removesuffix(suffix) + base_suffix + ".toml")
+    return read_scenario(path), read_scenario(base)
+
+
 def test_there_are_shipped_scenarios():
     assert len(SCENARIOS) >= 10
 
@@ -36,8 +43,7 @@ def test_there_are_damped_variants():
 
 @pytest.mark.parametrize("path", DAMPED, ids=[p.stem for p in DAMPED])
 def test_damped_variant_differs_from_its_base_in_the_pid_d_gain_only(path):
-    variant = read_scenario(path)
-    base = read_scenario(path.with_name(path.stem.removesuffix("_d20") + ".toml"))
+    variant, base = read_variant_and_base(path, "_d20", "")
     assert variant.components["controller"].parameters == {"pid.d": 20.0}
     same = replace(variant, path=base.path, description=base.description,
                    components=base.components)
@@ -65,9 +71,7 @@ def test_there_are_lateral_reference_variants():
 @pytest.mark.parametrize("path", LATERAL_REFERENCE, ids=[p.stem for p in LATERAL_REFERENCE])
 def test_lateral_reference_variant_differs_from_its_base_in_the_task_only(path):
     # scenarios/*_lateral_reference.toml: the *_reference.toml task observing y and vy
-    variant = read_scenario(path)
-    base = read_scenario(path.with_name(path.stem.replace("_lateral_reference", "_reference")
-                                        + ".toml"))
+    variant, base = read_variant_and_base(path, "_lateral_reference", "_reference")
     assert variant.task == LATERAL_TASK
     assert base.task == {}
     assert_differs_only_in(variant, base, "task")
@@ -90,9 +94,8 @@ def test_there_are_drift_weight_variants():
 @pytest.mark.parametrize("path", DRIFT5, ids=[p.stem for p in DRIFT5])
 def test_drift_weight_variant_differs_from_its_base_in_the_drift_weight_only(path):
     # scenarios/*_lateral_drift5_reference.toml: the lateral reference task, w_d 5
-    variant = read_scenario(path)
-    base = read_scenario(path.with_name(
-        path.stem.replace("_lateral_drift5_reference", "_lateral_reference") + ".toml"))
+    variant, base = read_variant_and_base(path, "_lateral_drift5_reference",
+                                          "_lateral_reference")
     assert variant.task == {**base.task, "w_drift": 5.0}
     assert_differs_only_in(variant, base, "task")
     # the task the environment builds takes the weight
@@ -110,9 +113,7 @@ def test_there_are_derated_knee_variants():
 @pytest.mark.parametrize("path", KNEE42, ids=[p.stem for p in KNEE42])
 def test_derated_knee_variant_differs_from_its_base_in_the_knee_limit_only(path):
     # scenarios/*_knee42_reference.toml: the reference task on knees derated to 42 N.m
-    variant = read_scenario(path)
-    base = read_scenario(path.with_name(path.stem.replace("_knee42_reference", "_reference")
-                                        + ".toml"))
+    variant, base = read_variant_and_base(path, "_knee42_reference", "_reference")
     plant, base_plant = variant.components["plant"], base.components["plant"]
     assert plant.options == {**base_plant.options, "knee_torque_limit": 42.0}
     assert replace(plant, options=base_plant.options) == base_plant
