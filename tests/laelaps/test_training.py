@@ -319,6 +319,11 @@ REFERENCE_ACTORS = [
     # the same 10 deg actor up the 15 deg ramp: 204/211 (6 drift past 0.2 m, 1 yaw)
     ("ramp_up_10_lateral_knee42_reference.pt", "ramp_up_15_minimal_lateral_reference.toml",
      3, 0),
+    # the knee42 actor refined on Table I's knees: 207/211, 181 within; 15 deg 210/211, 199
+    ("ramp_up_10_lateral_knee42_full_reference.pt", "ramp_up_10_minimal_lateral_reference.toml",
+     4, 2),
+    ("ramp_up_10_lateral_knee42_full_reference.pt", "ramp_up_15_minimal_lateral_reference.toml",
+     4, 3),
 ]
 
 
