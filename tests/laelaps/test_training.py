@@ -332,10 +332,11 @@ REFERENCE_ACTORS = [
                               for a in REFERENCE_ACTORS])
 def test_the_shipped_reference_controller_actors_reach_the_end(tmp_path, capsys, policy,
                                                                scenario, ends, within):
-    # docs/results.md, "Fourteenth" to "Seventeenth session": trained on the reference
+    # docs/results.md, "Fourteenth" to "Eighteenth session": trained on the reference
     # implementation's controller (scenarios/*_reference.toml) at d 10, the lateral ones
     # observing y and vy too (drift5: trained with the drift weight 5, knee42: and on
-    # derated knees; evaluated on the paper's task); seeds 0-4 are reported ones
+    # derated knees, knee42_full: then refined on Table I's; evaluated on the paper's
+    # task); seeds 0-4 are reported ones
     assert main(["evaluate", str(ROOT / "policies" / policy), str(ROOT / "scenarios" / scenario),
                  "--episodes", "5", "--seed", "0", "--out", str(tmp_path)]) == 0
     episodes = json.loads((last_line(capsys) / "evaluation.json").read_text())["episode"]
