@@ -83,6 +83,13 @@ class EnvConfig:
     observe : tuple of str
         The observation, in order: names from :data:`OBSERVABLE`. Default: the paper's
         six (:data:`OBSERVED`).
+    randomize_parameters : tuple of (str, float, float)
+        Per-episode domain randomisation: ``(name, low, high)`` entries, each a tunable
+        parameter of a component (``"plant.knee_torque_limit"``) that every reset sets
+        to a uniform draw in [low, high] from the seeded generator, after the restore
+        and before the start jitter. Empty (default): no randomisation. A scenario's
+        ``[task.randomize_parameters]`` table gives them as
+        ``"plant.knee_torque_limit" = [42, 50]``.
     plant, controller : str
         Component names in the master.
     """
@@ -103,6 +110,7 @@ class EnvConfig:
     yc_range: tuple[float, float] = (-0.55, -0.50)
     start_jitter: float = 0.0
     observe: tuple[str, ...] = OBSERVED
+    randomize_parameters: tuple[tuple[str, float, float], ...] = ()
     plant: str = "plant"
     controller: str = "controller"
     extra_info: tuple[str, ...] = field(default=("body.z",))
@@ -125,6 +133,14 @@ class EnvConfig:
             lo, hi = getattr(self, name)
             if not lo < hi:
                 raise ConfigurationError(f"EnvConfig.{name} must be (low, high) with low < high")
+        for entry in self.randomize_parameters:
+            ok = (isinstance(entry, tuple) and len(entry) == 3 and isinstance(entry[0], str)
+                  and all(_is_kind(v, float) and math.isfinite(v) for v in entry[1:])
+                  and entry[1] <= entry[2])
+            if not ok:
+                raise ConfigurationError(
+                    f"EnvConfig.randomize_parameters entries must be (name, low, high) "
+                    f"with finite low <= high, got {entry!r}")
         unknown = [n for n in self.observe if n not in OBSERVABLE]
         if not self.observe or unknown or len(set(self.observe)) != len(self.observe):
             raise ConfigurationError(
@@ -160,7 +176,9 @@ class EnvConfig:
                 raise ScenarioError(path, where, "unknown key; expected one of: "
                                     + ", ".join(TASK_KEYS))
             default = defaults[key]
-            if isinstance(default, tuple):
+            if key == "randomize_parameters":
+                values[key] = _randomize_entries(value, path)
+            elif isinstance(default, tuple):
                 kind = str if key == "observe" else float
                 if not isinstance(value, list) or not all(_is_kind(v, kind) for v in value) \
                         or (kind is float and len(value) != 2):
@@ -182,7 +200,28 @@ class EnvConfig:
 #: comes from the plant, the component names from the scenario itself).
 TASK_KEYS = ("agent_period", "time_limit", "goal_distance", "max_roll", "max_pitch", "max_yaw",
              "max_lateral", "w_forward", "w_drift", "w_heading", "fall_penalty", "xc_range",
-             "yc_range", "start_jitter", "observe")
+             "yc_range", "start_jitter", "observe",
+             "randomize_parameters")
+
+
+def _randomize_entries(table: object, path: str | Path
+                       ) -> tuple[tuple[str, float, float], ...]:
+    """The ``[task.randomize_parameters]`` table as :attr:`EnvConfig.randomize_parameters`
+    entries."""
+    if not isinstance(table, Mapping):
+        raise ScenarioError(path, "task.randomize_parameters",
+                            f'got {table!r}, expected a table of "component.parameter" = '
+                            '[low, high]')
+    entries = []
+    for name, bounds in table.items():
+        ok = (isinstance(bounds, list) and len(bounds) == 2
+              and all(_is_kind(v, float) and math.isfinite(v) for v in bounds)
+              and bounds[0] <= bounds[1])
+        if not ok:
+            raise ScenarioError(path, f"task.randomize_parameters.{name}",
+                                f"got {bounds!r}, expected [low, high], two numbers, low <= high")
+        entries.append((str(name), float(bounds[0]), float(bounds[1])))
+    return tuple(entries)
 
 
 def _is_kind(value: object, kind: type) -> bool:
@@ -281,6 +320,8 @@ class LaelapsEnv(gym.Env):
         self._steps_per_action = max(1, round(cfg.agent_period / m.step_size))
         self._start_steps = 0
         m.initialize()
+        self._randomized = self._check_randomize()
+        self._drawn: dict[str, float] = {}
         self._initial = m.snapshot()
         self._x0 = self._y0 = 0.0
         self._episode_start = m.time
@@ -288,6 +329,18 @@ class LaelapsEnv(gym.Env):
         self._needs_reset = True
 
     # ------------------------------------------------------------------ helpers
+    def _check_randomize(self) -> list[tuple[str, float, float]]:
+        """The config's randomisation entries, each checked to be a tunable parameter."""
+        m = self.master
+        for name, _, _ in self.config.randomize_parameters:
+            var = m.variable(name)
+            if var.causality.value != "parameter" or var.variability.value != "tunable":
+                raise ConfigurationError(
+                    f"task.randomize_parameters: {name} is a {var.variability.value} "
+                    f"{var.causality.value}; expected a tunable parameter (one that may "
+                    f"change between steps), e.g. plant.knee_torque_limit")
+        return list(self.config.randomize_parameters)
+
     @property
     def observation_names(self) -> tuple[str, ...]:
         """What each observation entry holds, in order (see :data:`OBSERVABLE`)."""
@@ -333,6 +386,8 @@ class LaelapsEnv(gym.Env):
                 "drift": y - self._y0, "x": x, "y": y, "start_steps": self._start_steps}
         for name, full in self._extra_info:
             info[name] = self.master.get(full)
+        if self._drawn:
+            info["randomized"] = dict(self._drawn)
         info.update(extra)
         return info
 
@@ -348,6 +403,10 @@ class LaelapsEnv(gym.Env):
         m = self.master
         chosen = self._chosen_start(options)
         m.restore(self._initial)
+        self._drawn = {name: float(self.np_random.uniform(lo, hi))
+                       for name, lo, hi in self._randomized}
+        for name, value in self._drawn.items():
+            m.set(name, value)
         if self._randomize is not None:
             self._randomize(m, self.np_random)
         n = 0

@@ -90,8 +90,10 @@ class Component:
     -----
     Subclasses override any of ``_on_setup``, ``_on_enter_initialization``,
     ``_on_exit_initialization``, ``_on_do_step``, ``_get_internal_state``,
-    ``_set_internal_state``, ``_on_reset`` and ``_on_terminate``. They read inputs and
-    parameters from ``self._values[ref]`` and write outputs there.
+    ``_set_internal_state``, ``_on_tune``, ``_on_reset`` and ``_on_terminate``. They read
+    inputs and parameters from ``self._values[ref]`` and write outputs there. A parameter
+    declared ``tunable`` may also be set in step mode (FMI 2.0); ``_on_tune`` is then
+    where the model picks up its new value.
     Outputs after ``do_step(t, h)`` are the outputs at ``t + h``; an output declared
     with direct feedthrough is computed in ``do_step`` from the inputs at ``t`` and
     held over the step (a sampled-data, zero-order-hold output).
@@ -119,6 +121,8 @@ class Component:
         causal = [v.causality for v in declared]
         self._is_parameter = np.array([c is Causality.PARAMETER for c in causal], dtype=bool)
         self._is_input = np.array([c is Causality.INPUT for c in causal], dtype=bool)
+        self._is_tunable = self._is_parameter & np.array(
+            [v.variability is Variability.TUNABLE for v in declared], dtype=bool)
         self._ref = {v.name: v.value_reference for v in declared}
         self._values = self._start.copy()
         self._lifecycle = State.INSTANTIATED
@@ -230,18 +234,30 @@ class Component:
 
     def set_real(self, refs: Sequence[int] | np.ndarray, values: Sequence[float] | np.ndarray
                  ) -> None:
-        """Set Real inputs (any time) or parameters (before exit_initialization_mode)."""
+        """Set Real inputs (any time), parameters (before exit_initialization_mode) and
+        tunable parameters (any time; in step mode they take effect from the next step)."""
         state = self._lifecycle
         if state is State.TERMINATED or state is State.ERROR:
             self._require("set_real", State.INSTANTIATED, State.INITIALIZATION_MODE,
                           State.STEP_MODE)
         idx = np.asarray(refs, dtype=np.intp)
         if state is State.STEP_MODE:
-            ok = self._is_input[idx]
+            tuned = self._is_tunable[idx]
+            ok = self._is_input[idx] | tuned
         else:
+            tuned = None
             ok = self._is_input[idx] | self._is_parameter[idx]
         if not ok.all():
             self._refuse_set(idx[~ok][0])
+        if tuned is not None and tuned.any():
+            before = self._values[idx].copy()
+            self._values[idx] = values
+            try:
+                self._on_tune()
+            except ConfigurationError:
+                self._values[idx] = before      # a refused value leaves the old ones
+                raise
+            return
         self._values[idx] = values
 
     def _set_connected_inputs(self, refs: np.ndarray, values: np.ndarray) -> None:
@@ -258,8 +274,9 @@ class Component:
         var = self.model_description.by_reference(int(ref))
         if var.causality is Causality.PARAMETER:
             raise LifecycleError(
-                f"{self.instance_name}: parameter {var.name!r} can only be set before "
-                f"exit_initialization_mode (now in {self._lifecycle.value})"
+                f"{self.instance_name}: parameter {var.name!r} is {var.variability.value}: it "
+                f"can only be set before exit_initialization_mode (now in "
+                f"{self._lifecycle.value}); only tunable parameters change in step mode"
             )
         raise ConfigurationError(
             f"{self.instance_name}: {var.name!r} is an {var.causality.value}; only inputs and "
@@ -302,6 +319,8 @@ class Component:
         self._values = state.values.copy()
         self.time = state.time
         self._lifecycle = state.lifecycle
+        if state.lifecycle is State.STEP_MODE and self._is_tunable.any():
+            self._on_tune()     # the restored values of tunable parameters hold again
 
     # ------------------------------------------------------------------ hooks
     def _on_setup(self) -> None:
@@ -322,6 +341,11 @@ class Component:
 
     def _set_internal_state(self, internal: Any) -> None:
         """Restore what :meth:`_get_internal_state` returned."""
+
+    def _on_tune(self) -> None:
+        """Called in step mode after tunable parameters were set (by ``set_real`` or
+        ``set_state``): bring what the model derived from them up to date. Raising
+        :class:`ConfigurationError` refuses the values; ``set_real`` then restores the old."""
 
     def _on_reset(self) -> None:
         """Called by reset after values were set back to their start values."""

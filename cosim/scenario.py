@@ -124,9 +124,9 @@ class Scenario:
 
     Times are in s. ``record`` is None when the file does not list variables (then every
     output of every component is recorded). ``task`` is the file's ``[task]`` table as
-    written (numbers, strings, booleans and arrays of them): settings for whoever runs the
-    scenario as a task, such as :class:`agent.LaelapsEnv`, which checks its keys. The
-    master ignores it.
+    written (numbers, strings, booleans and arrays of them; its ``randomize_parameters``
+    key may hold a table of such): settings for whoever runs the scenario as a task, such
+    as :class:`agent.LaelapsEnv`, which checks its keys. The master ignores it.
     """
 
     path: Path
@@ -607,10 +607,15 @@ class _Parser:
         walk(value, "")
         return out
 
-    def plain_table(self, value: Any, key: str) -> dict[str, Any]:
-        """A table of name -> number, string, boolean or array of those (no sub-tables)."""
+    def plain_table(self, value: Any, key: str, sub_tables: tuple[str, ...] = ()
+                    ) -> dict[str, Any]:
+        """A table of name -> number, string, boolean or array of those; the keys in
+        ``sub_tables`` may instead hold one level of such a table."""
         self.table(value, key, None)
         for k, v in value.items():
+            if k in sub_tables and isinstance(v, dict):
+                self.plain_table(v, _join(key, k))
+                continue
             items = v if isinstance(v, list) else [v]
             for item in items:
                 if not isinstance(item, bool | int | float | str):
@@ -659,7 +664,8 @@ class _Parser:
             record = self.patterns(record_table["variables"], "record.variables", names)
         decimation = self.integer(record_table.get("decimation", 1), "record.decimation", 1)
         plots = self.plot_specs(data.get("plots", []), names)
-        task = self.plain_table(data.get("task", {}), "task")
+        task = self.plain_table(data.get("task", {}), "task",
+                                sub_tables=("randomize_parameters",))
         return Scenario(self.path.resolve(), step, stop, start, algorithm, description,
                         components, connect, connections, inputs, record, decimation, plots,
                         task)

@@ -209,7 +209,13 @@ def _evaluate_all(env_fn: Any, actors: list[tuple[int, Path]], root: Path,
 
 def select_command(args: argparse.Namespace) -> int:
     """Evaluate the run's kept actors, print and write their ranking."""
-    from .training import check_evaluation_options, check_policy_fits, scenario_env, start_count
+    from .training import (
+        check_all_starts,
+        check_evaluation_options,
+        check_policy_fits,
+        scenario_env,
+        start_count,
+    )
 
     run = Path(args.run)
     if not run.is_dir():
@@ -234,6 +240,8 @@ def select_command(args: argparse.Namespace) -> int:
                        f"{args.from_step} on: train with --keep-actors")
     scenario, env_fn = scenario_env(Path(args.scenario), args.time_limit, args.start_jitter,
                                     settings_of(args))
+    if every or every_confirm:
+        check_all_starts(env_fn.config, "--episodes all" if every else "--confirm-episodes all")
     count = start_count(scenario, args.start_jitter)
     episodes = count if every else args.episodes
     confirm_episodes = count if every_confirm else args.confirm_episodes

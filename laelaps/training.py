@@ -242,6 +242,16 @@ def start_count(scenario: Any, start_jitter: float) -> int:
     return count(start_jitter, scenario.step_size)
 
 
+def check_all_starts(config: Any, option: str = "--episodes all") -> None:
+    """Refuse the every-start evaluation of a task that randomises more than the start:
+    its episodes of one start differ, so one from each is not the exact rate."""
+    if config.randomize_parameters:
+        names = ", ".join(name for name, _, _ in config.randomize_parameters)
+        raise CliError(f"{option}: this task also randomises {names} per episode, so one "
+                       f"episode from each start is not its exact rate; expected a number "
+                       f"of seeded episodes")
+
+
 def evaluate_command(args: argparse.Namespace) -> int:
     """Evaluate a policy on seeded episodes; write evaluation.json; print the folder last."""
     folder, report = run_evaluation(args.policy, Path(args.scenario), args.episodes, args.seed,
@@ -283,6 +293,7 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int | str, s
     check_evaluation_options(1 if everyone else episodes, start_jitter, workers)
     scenario, env_fn = scenario_env(scenario_path, time_limit, start_jitter, settings)
     if everyone:
+        check_all_starts(env_fn.config)
         episodes = start_count(scenario, start_jitter)
     _, label = check_policy_fits(policy_name, env_fn.config)  # before any work
     folder = make_run_folder(out, f"evaluate-{scenario.name}")
@@ -389,7 +400,7 @@ def evaluate(env: Any, policy: Any, seeds: Any, folder: Path | None = None,
     for seed, start in zip(seeds, starts, strict=True):
         began = time.perf_counter()
         obs, info = env.reset(seed=int(seed), options={"start_steps": start})
-        start_steps = info.get("start_steps")
+        start_steps, randomized = info.get("start_steps"), info.get("randomized")
         rec.clear()
         rec.sample(master.time)
         total, done, info = 0.0, False, {}
@@ -403,6 +414,7 @@ def evaluate(env: Any, policy: Any, seeds: Any, folder: Path | None = None,
         torques = [v for k, v in a.items() if k.endswith(".torque")]
         episodes.append({
             "seed": int(seed), "start_steps": start_steps, "reward": total,
+            **({"randomized": randomized} if randomized else {}),
             "success": bool(info.get("success", False)),
             "reason": info.get("reason"), "failure": info.get("failure"),
             "sim_time": info.get("time"),

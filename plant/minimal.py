@@ -33,7 +33,13 @@ from .kane import chain_row
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, LinkParameters, leg_forward_kinematics
 from .leg import LINK_TO_BASE, rot_z, tendon_energy
 from .options import robot_options, with_torque_limits
-from .quadruped import body_variables, leg_variables, local_variables
+from .quadruped import (
+    body_variables,
+    checked_limits,
+    leg_variables,
+    limit_variables,
+    local_variables,
+)
 from .terrain import Terrain, make_terrain
 
 
@@ -216,7 +222,10 @@ class MinimalPlant(Component):
     hip_torque_limit, knee_torque_limit : float, optional
         Torque saturation of the hip and knee motors, N.m. Default: the parameters'
         (50 each, Table I; the real robot's drives give 83.1 and 51.7). The
-        controller clips its command separately (``pid.torque_limit``).
+        controller clips its command separately (``pid.torque_limit``). They are also
+        the start values of the tunable parameters ``hip_torque_limit`` and
+        ``knee_torque_limit``, which may change between steps (a task's per-episode
+        randomisation, ``[task.randomize_parameters]``).
     internal_step : float
         Integration step, s; the communication step must be a whole multiple of it.
         Default 5e-4 (two steps per 1 ms control period; at 1 ms the open-loop trot
@@ -275,8 +284,11 @@ class MinimalPlant(Component):
         self.start_knee = self.params.start.knee if start_knee is None else float(start_knee)
         self.start_height = float(start_height)
         self.start_x = float(start_x)
+        ap = self.params.actuator
         super().__init__(leg_variables(self._legs) + body_variables()
-                         + local_variables(self._legs), model_name=name or type(self).__name__,
+                         + local_variables(self._legs)
+                         + limit_variables(ap.hip_torque_limit, ap.knee_torque_limit),
+                         model_name=name or type(self).__name__,
                          description="Laelaps II, reduced, in minimal coordinates (numba)")
         ref = self._ref
         self._in_refs = np.array([ref[f"{leg}.{j}.torque"] for leg in self._legs
@@ -387,7 +399,13 @@ class MinimalPlant(Component):
         self._values[self._out_refs] = self._out[:len(self._out_refs)]
 
     # ------------------------------------------------------------------ stepping
+    def _on_tune(self) -> None:
+        limits = checked_limits(self._values, self._ref)
+        if self.motor_limits:
+            self._model[kane.MODEL["torque_limit"]] = np.tile(limits, len(self._legs))
+
     def _on_exit_initialization(self) -> None:
+        self._on_tune()     # parameters set before initialisation
         kane.outputs(self._state, self._model, self._chain, self._terrain_xz,
                      np.zeros(len(self._in_refs)), self._out)     # no torque applied yet
         self._write_outputs()

@@ -73,6 +73,24 @@ def local_variables(legs: Sequence[str]) -> list:
     return v
 
 
+def limit_variables(hip: float, knee: float) -> list:
+    """The motors' torque saturation as tunable parameters (N.m), starting at ``hip`` and
+    ``knee``: set in step mode (a per-episode randomisation), they act from the next step."""
+    return [real("hip_torque_limit", "parameter", hip, "N.m",
+                 "hip motors' torque saturation", variability="tunable"),
+            real("knee_torque_limit", "parameter", knee, "N.m",
+                 "knee motors' torque saturation", variability="tunable")]
+
+
+def checked_limits(values: np.ndarray, ref: dict[str, int]) -> np.ndarray:
+    """The (hip, knee) torque limits (N.m) held in ``values``, refused unless finite > 0."""
+    limits = values[[ref["hip_torque_limit"], ref["knee_torque_limit"]]]
+    for name, value in zip(("hip_torque_limit", "knee_torque_limit"), limits, strict=True):
+        if not (math.isfinite(value) and value > 0):
+            raise ConfigurationError(f"{name} must be a finite number > 0 N.m, got {value!r}")
+    return limits
+
+
 def body_variables() -> list:
     """The trunk's outputs (contract names and units)."""
     v = []
@@ -159,6 +177,8 @@ class ExudynLegged(Component):
         a = self.params.actuator
         n = len(self._legs)
         self._torque_limit = np.tile([a.hip_torque_limit, a.knee_torque_limit], n)
+        self._limit_refs = [self._ref[n] for n in ("hip_torque_limit", "knee_torque_limit")
+                            if n in self._ref]
         self._speed_limit = np.tile([a.hip_speed_limit, a.knee_speed_limit], n)
         self._in_refs = np.array([self._ref[f"{leg}.{j}.torque"] for leg in self._legs
                                   for j in ("hip", "knee")])
@@ -194,7 +214,9 @@ class ExudynLegged(Component):
         raise NotImplementedError
 
     def _variables(self) -> list:
-        return leg_variables(self._legs) + body_variables() + local_variables(self._legs)
+        a = self.params.actuator
+        return (leg_variables(self._legs) + body_variables() + local_variables(self._legs)
+                + limit_variables(a.hip_torque_limit, a.knee_torque_limit))
 
     def _add_leg(self, leg: str, base: int, base_position: np.ndarray, base_rotation: np.ndarray,
                  hip_local: np.ndarray, arm_local: np.ndarray) -> LegHandles:
@@ -387,7 +409,13 @@ class ExudynLegged(Component):
         raise NotImplementedError
 
     # ------------------------------------------------------------------ stepping
+    def _on_tune(self) -> None:
+        if len(self._limit_refs) == 2:
+            self._torque_limit[:] = np.tile(checked_limits(self._values, self._ref),
+                                            len(self._legs))
+
     def _on_exit_initialization(self) -> None:
+        self._on_tune()     # parameters set before initialisation
         self._apply_torques(np.zeros(len(self._in_refs)))
         try:
             self._solver.initialize(self.start_time)
@@ -591,7 +619,10 @@ class LaelapsPlant(ExudynLegged):
     hip_torque_limit, knee_torque_limit : float, optional
         Torque saturation of the hip and knee motors, N.m. Default: the parameters'
         (50 each, Table I; the real robot's drives give 83.1 and 51.7). The
-        controller clips its command separately (``pid.torque_limit``).
+        controller clips its command separately (``pid.torque_limit``). They are also
+        the start values of the tunable parameters ``hip_torque_limit`` and
+        ``knee_torque_limit``, which may change between steps (a task's per-episode
+        randomisation, ``[task.randomize_parameters]``).
     symbolic_tendon : bool
         Evaluate the tendon's force law as an Exudyn symbolic (C++) user function instead
         of a Python callback (the same law; faster). Default on.

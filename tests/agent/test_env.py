@@ -27,7 +27,8 @@ class KinematicRobot(Component):
         outputs = [real(f"body.{n}", "output", 0.0, u) for n, u in (
             ("x", "m"), ("y", "m"), ("z", "m"), ("roll", "rad"), ("pitch", "rad"),
             ("yaw", "rad"), ("wx", "rad/s"), ("wy", "rad/s"), ("wz", "rad/s"))]
-        super().__init__(inputs + outputs)
+        params = [real("speed", "parameter", speed, "m/s", variability="tunable")]
+        super().__init__(inputs + outputs + params)
         self.speed, self.lateral, self.gain, self.fail_at = speed, lateral_speed, yaw_gain, fail_at
 
     def _on_do_step(self, t, h):
@@ -37,7 +38,7 @@ class KinematicRobot(Component):
         wz = self.gain * ((g("LF.toe.xc") + g("LH.toe.xc")) - (g("RF.toe.xc") + g("RH.toe.xc")))
         v = self._values
         i = {n: self.value_reference(f"body.{n}") for n in ("x", "y", "yaw", "wz", "z")}
-        v[i["x"]] += self.speed * h
+        v[i["x"]] += self.get("speed") * h
         v[i["y"]] += self.lateral * h
         v[i["yaw"]] += wz * h
         v[i["wz"]] = wz
@@ -201,6 +202,12 @@ def test_unknown_or_repeated_observations_are_refused():
     ({"xc_range": [0.1]}, ["task.xc_range", "an array [low, high] of two numbers"]),
     ({"agent_period": -1.0}, ["task", "EnvConfig.agent_period must be a number > 0"]),
     ({"ramp_angle_deg": 5.0}, ["task.ramp_angle_deg", "unknown key"]),
+    ({"randomize_parameters": [1, 2]},
+     ["task.randomize_parameters", 'a table of "component.parameter" = [low, high]']),
+    ({"randomize_parameters": {"plant.knee_torque_limit": [50, 42]}},
+     ["task.randomize_parameters.plant.knee_torque_limit", "low <= high"]),
+    ({"randomize_parameters": {"plant.knee_torque_limit": 45}},
+     ["task.randomize_parameters", "expected [low, high]"]),
 ])
 def test_task_table_sets_the_config_or_names_its_mistake(task, fragments):
     if fragments is None:
@@ -259,3 +266,34 @@ def test_fall_penalty_is_charged_on_a_fall_or_failure_and_never_at_the_goal():
                                                  else 0.0))
     with pytest.raises(Exception, match="fall_penalty must be a number >= 0"):
         EnvConfig(fall_penalty=-1.0)
+
+
+def test_randomize_draws_each_tunable_parameter_per_episode_from_the_seed():
+    env = make_env(randomize_parameters=(("robot.speed", 0.3, 0.6),), lateral_speed=0.0)
+    speeds, distances = [], []
+    for seed in (1, 2, 3, 1):
+        _, info = env.reset(seed=seed)
+        speeds.append(info["randomized"]["robot.speed"])
+        *_, info = env.step(np.zeros(8))
+        distances.append(info["distance"])
+    assert speeds[0] == speeds[3] and len(set(speeds[:3])) == 3
+    assert all(0.3 <= v <= 0.6 for v in speeds)
+    # the drawn speed drives the step: 0.1 s along a 10 deg slope
+    assert distances == pytest.approx([v * 0.1 / math.cos(math.radians(10)) for v in speeds])
+    assert "randomized" not in make_env().reset(seed=1)[1]
+
+
+def test_randomizing_what_is_not_a_tunable_parameter_is_refused():
+    with pytest.raises(Exception, match="robot.body.x is a continuous output; expected a "
+                                        "tunable parameter"):
+        make_env(randomize_parameters=(("robot.body.x", 0.0, 1.0),))
+    with pytest.raises(Exception, match="no variable"):
+        make_env(randomize_parameters=(("robot.nope", 0.0, 1.0),))
+    with pytest.raises(Exception, match="EnvConfig.randomize_parameters entries must be"):
+        EnvConfig(randomize_parameters=(("robot.speed", 1.0, 0.0),))
+
+
+def test_the_task_table_s_randomize_table_reads_as_entries():
+    cfg = EnvConfig.from_task({"randomize_parameters": {"plant.knee_torque_limit": [42, 50]}},
+                              "s.toml")
+    assert cfg.randomize_parameters == (("plant.knee_torque_limit", 42.0, 50.0),)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from cosim import Component, real
+from cosim import Component, ConfigurationError, real
 
 
 class FirstOrder(Component):
@@ -62,3 +62,26 @@ class Sink(Component):
 
     def _on_do_step(self, t: float, h: float) -> None:
         self._values[2] = self._values[0] + self._values[1]
+
+
+class TunedGain(Component):
+    """y = k u with ``k`` a tunable parameter (> 0) whose square the step uses."""
+
+    def __init__(self, k: float = 2.0) -> None:
+        super().__init__(
+            [real("k", "parameter", k, variability="tunable"), real("u", "input", unit="m"),
+             real("y", "output", unit="m")],
+            feedthrough={"y": ["u"]},
+        )
+        self.tuned = 0
+        self.k_squared = k * k          # what the model derives from k
+
+    def _on_tune(self) -> None:
+        k = self._values[0]
+        if not k > 0:
+            raise ConfigurationError(f"k must be > 0, got {k!r}")
+        self.k_squared = k * k
+        self.tuned += 1
+
+    def _on_do_step(self, t: float, h: float) -> None:
+        self._values[2] = self.k_squared * self._values[1]

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from cosim import Causality, ConfigurationError, LifecycleError, ModelDescription, State, Variable
-from tests.cosim.components import FirstOrder
+from tests.cosim.components import FirstOrder, TunedGain
 
 
 def started(**kw) -> FirstOrder:
@@ -107,3 +107,47 @@ def test_model_description_rejects_duplicates_and_bad_feedthrough():
         ModelDescription("m", v, feedthrough={"u": ["y"]})
     md = ModelDescription("m", v, feedthrough={"y": None})
     assert md.depends_directly("y", "u") and md.has_feedthrough
+
+
+def test_a_tunable_parameter_changes_in_step_mode_from_the_next_step():
+    c = TunedGain(k=2.0)
+    c.setup_experiment(0.0)
+    c.enter_initialization_mode()
+    c.exit_initialization_mode()
+    c.set("u", 1.0)
+    c.do_step(0.0, 0.1)
+    assert c.get("y") == 4.0
+    c.set("k", 3.0)
+    assert c.tuned == 1
+    c.do_step(0.1, 0.1)
+    assert c.get("y") == 9.0
+
+
+def test_a_refused_tunable_value_leaves_the_old_one():
+    c = TunedGain(k=2.0)
+    c.setup_experiment(0.0)
+    c.enter_initialization_mode()
+    c.exit_initialization_mode()
+    with pytest.raises(ConfigurationError, match="k must be > 0"):
+        c.set("k", -1.0)
+    assert c.get("k") == 2.0 and c.k_squared == 4.0
+
+
+def test_restoring_a_snapshot_restores_what_a_tunable_parameter_drives():
+    c = TunedGain(k=2.0)
+    c.setup_experiment(0.0)
+    c.enter_initialization_mode()
+    c.exit_initialization_mode()
+    snap = c.get_state()
+    c.set("k", 5.0)
+    c.set_state(snap)
+    assert c.get("k") == 2.0 and c.k_squared == 4.0
+    c.set("u", 1.0)
+    c.do_step(0.0, 0.1)
+    assert c.get("y") == 4.0
+
+
+def test_a_fixed_parameter_in_step_mode_is_refused_naming_its_variability():
+    c = started()
+    with pytest.raises(LifecycleError, match="'a' is fixed.*only tunable parameters"):
+        c.set("a", 5.0)

@@ -193,6 +193,18 @@ def test_set_changes_a_component_in_every_worker_as_the_scenario_file_would(tmp_
     assert "given twice" in capsys.readouterr().err
 
 
+def test_a_randomised_task_records_its_draws_and_refuses_the_every_start_rate(tmp_path,
+                                                                             capsys):
+    task = str(ROOT / "scenarios" / "ramp_up_10_minimal_lateral_kneerand_reference.toml")
+    assert main(["evaluate", "baseline", task, "--episodes", "2", "--time-limit", "0.3",
+                 "--out", str(tmp_path)]) == 0
+    report = json.loads((last_line(capsys) / "evaluation.json").read_text())
+    limits = [e["randomized"]["plant.knee_torque_limit"] for e in report["episode"]]
+    assert len(set(limits)) == 2 and all(42.0 <= v <= 50.0 for v in limits)
+    assert main(["evaluate", "baseline", task, "--episodes", "all"]) == 2
+    assert "also randomises plant.knee_torque_limit per episode" in capsys.readouterr().err
+
+
 def test_a_run_keeps_its_set_settings_and_a_resume_must_repeat_them(tmp_path, capsys):
     out = tmp_path / "train"
     base = ["train", TASK, "--eval-interval", "2", "--serial", "--time-limit", "1",

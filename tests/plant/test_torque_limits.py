@@ -49,3 +49,37 @@ def test_limits_saturate_the_applied_torque_and_scale_the_motion(kind):
 def test_a_torque_limit_that_is_not_positive_is_refused(kind, bad):
     with pytest.raises(ConfigurationError, match="knee_torque_limit must be a finite number > 0"):
         PLANTS[kind](knee_torque_limit=bad)
+
+
+@pytest.mark.parametrize("kind", PLANTS)
+def test_a_tuned_knee_limit_acts_from_the_next_step_and_a_restore_undoes_it(kind):
+    plant = started(PLANTS[kind](start_height=0.5, gravity=1e-9))
+    assert plant.get("knee_torque_limit") == 50.0
+    assert plant.model_description.variable("knee_torque_limit").variability.value == "tunable"
+    snap = plant.get_state()
+    names = [f"{leg}.{j}" for leg in plant.legs for j in ("hip", "knee")]
+
+    def applied_after_a_kick(t: float) -> np.ndarray:
+        for n in names:
+            plant.set(f"{n}.torque", 1000.0 if n.endswith("hip") else -1000.0)
+        plant.do_step(t, STEP)
+        return np.array([plant.get(f"{n}.torque_applied") for n in names])
+
+    plant.set("knee_torque_limit", 42.0)
+    assert np.allclose(applied_after_a_kick(0.0), np.tile([50.0, -42.0], 4))
+    plant.set_state(snap)
+    assert plant.get("knee_torque_limit") == 50.0
+    assert np.allclose(applied_after_a_kick(0.0), np.tile([50.0, -50.0], 4))
+
+
+@pytest.mark.parametrize("kind", PLANTS)
+def test_a_tuned_limit_that_is_not_positive_is_refused_and_the_old_one_kept(kind):
+    plant = started(PLANTS[kind](start_height=0.5, gravity=1e-9))
+    with pytest.raises(ConfigurationError, match="knee_torque_limit must be a finite number > 0"):
+        plant.set("knee_torque_limit", float("nan"))
+    assert plant.get("knee_torque_limit") == 50.0
+
+
+def test_the_option_sets_the_tunable_parameter_s_start():
+    plant = MinimalPlant(knee_torque_limit=42.0, hip_torque_limit=45.0)
+    assert plant.get("knee_torque_limit") == 42.0 and plant.get("hip_torque_limit") == 45.0
