@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from cosim.component import Component
-from cosim.errors import StepFailed
+from cosim.component import Component, real
+from cosim.errors import ConfigurationError, StepFailed
 
 from . import kane
 from .kane import chain_row
@@ -199,7 +199,8 @@ class MinimalPlant(Component):
         coordinates). False: the full mechanism, femur, arm, rod, tibia and hinged foot
         with the tendon (21 bodies, 18 coordinates).
     friction : float
-        Coulomb coefficient mu. Default 1.2.
+        Coulomb coefficient mu. Default 1.2. Also the start of the tunable parameter
+        ``friction``, which may change between steps (a per-episode randomisation).
     contact_stiffness : float
         Normal penalty stiffness, N/m. Default 3e5.
     contact_damping : float
@@ -287,7 +288,9 @@ class MinimalPlant(Component):
         ap = self.params.actuator
         super().__init__(leg_variables(self._legs) + body_variables()
                          + local_variables(self._legs)
-                         + limit_variables(ap.hip_torque_limit, ap.knee_torque_limit),
+                         + limit_variables(ap.hip_torque_limit, ap.knee_torque_limit)
+                         + [real("friction", "parameter", self.friction, "",
+                                 "toes' Coulomb friction coefficient", variability="tunable")],
                          model_name=name or type(self).__name__,
                          description="Laelaps II, reduced, in minimal coordinates (numba)")
         ref = self._ref
@@ -401,8 +404,12 @@ class MinimalPlant(Component):
     # ------------------------------------------------------------------ stepping
     def _on_tune(self) -> None:
         limits = checked_limits(self._values, self._ref)
+        mu = self._values[self._ref["friction"]]
+        if not (math.isfinite(mu) and mu >= 0):
+            raise ConfigurationError(f"friction must be a finite number >= 0, got {mu!r}")
         if self.motor_limits:
             self._model[kane.MODEL["torque_limit"]] = np.tile(limits, len(self._legs))
+        self._model[kane.MODEL["mu"]] = mu
 
     def _on_exit_initialization(self) -> None:
         self._on_tune()     # parameters set before initialisation

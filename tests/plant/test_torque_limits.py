@@ -8,7 +8,7 @@ import pytest
 from cosim.errors import ConfigurationError
 from plant import LaelapsPlant, MinimalPlant
 
-from .helpers import STEP, started
+from .helpers import STEP, StartPose, run_pd, started
 
 PLANTS = {"minimal": MinimalPlant, "exudyn": lambda **kw: LaelapsPlant(reduced=True, **kw)}
 
@@ -83,3 +83,32 @@ def test_a_tuned_limit_that_is_not_positive_is_refused_and_the_old_one_kept(kind
 def test_the_option_sets_the_tunable_parameter_s_start():
     plant = MinimalPlant(knee_torque_limit=42.0, hip_torque_limit=45.0)
     assert plant.get("knee_torque_limit") == 42.0 and plant.get("hip_torque_limit") == 45.0
+
+
+def test_the_minimal_plant_s_tuned_friction_gives_the_option_s_motion():
+    """Friction set between steps moves the robot as the same value given as the option
+    does (tests/plant/test_friction.py checks that option against physics), and a
+    restore brings the old value back."""
+    def scissor(leg: str, t: float) -> tuple[float, float]:   # front hips forward, hind back
+        start = StartPose()
+        return start.hip + (0.3 if leg.endswith("F") else -0.3) * min(1.0, t / 0.2), start.knee
+
+    def body_x(plant, tune: float | None = None) -> list[float]:
+        plant = started(plant)
+        if tune is not None:
+            plant.set("friction", tune)
+        return run_pd(plant, 0.4, scissor, record=lambda p: p.get("body.x"))
+
+    icy_option = body_x(MinimalPlant(friction=0.05))
+    icy_tuned = body_x(MinimalPlant(), tune=0.05)
+    grippy = body_x(MinimalPlant())
+    assert icy_tuned == pytest.approx(icy_option, abs=1e-12)
+    assert max(abs(a - b) for a, b in zip(icy_option, grippy, strict=True)) > 1e-3
+    plant = started(MinimalPlant())
+    snap = plant.get_state()
+    plant.set("friction", 0.05)
+    plant.set_state(snap)
+    assert plant.get("friction") == 1.2
+    with pytest.raises(ConfigurationError, match="friction must be a finite number >= 0"):
+        plant.set("friction", -0.1)
+    assert plant.get("friction") == 1.2
