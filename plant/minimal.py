@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from cosim.component import Component, real
-from cosim.errors import ConfigurationError, StepFailed
+from cosim.component import Component
+from cosim.errors import StepFailed
 
 from . import kane
 from .kane import chain_row
@@ -35,10 +35,10 @@ from .leg import LINK_TO_BASE, rot_z, tendon_energy
 from .options import robot_options, with_torque_limits
 from .quadruped import (
     body_variables,
-    checked_limits,
+    checked_tunables,
     leg_variables,
-    limit_variables,
     local_variables,
+    tunable_variables,
 )
 from .terrain import Terrain, make_terrain
 
@@ -288,9 +288,8 @@ class MinimalPlant(Component):
         ap = self.params.actuator
         super().__init__(leg_variables(self._legs) + body_variables()
                          + local_variables(self._legs)
-                         + limit_variables(ap.hip_torque_limit, ap.knee_torque_limit)
-                         + [real("friction", "parameter", self.friction, "",
-                                 "toes' Coulomb friction coefficient", variability="tunable")],
+                         + tunable_variables(ap.hip_torque_limit, ap.knee_torque_limit,
+                                             self.friction),
                          model_name=name or type(self).__name__,
                          description="Laelaps II, reduced, in minimal coordinates (numba)")
         ref = self._ref
@@ -403,10 +402,7 @@ class MinimalPlant(Component):
 
     # ------------------------------------------------------------------ stepping
     def _on_tune(self) -> None:
-        limits = checked_limits(self._values, self._ref)
-        mu = self._values[self._ref["friction"]]
-        if not (math.isfinite(mu) and mu >= 0):
-            raise ConfigurationError(f"friction must be a finite number >= 0, got {mu!r}")
+        limits, mu = checked_tunables(self._values, self._ref)
         if self.motor_limits:
             self._model[kane.MODEL["torque_limit"]] = np.tile(limits, len(self._legs))
         self._model[kane.MODEL["mu"]] = mu

@@ -73,22 +73,29 @@ def local_variables(legs: Sequence[str]) -> list:
     return v
 
 
-def limit_variables(hip: float, knee: float) -> list:
-    """The motors' torque saturation as tunable parameters (N.m), starting at ``hip`` and
-    ``knee``: set in step mode (a per-episode randomisation), they act from the next step."""
+def tunable_variables(hip: float, knee: float, friction: float) -> list:
+    """The plants' tunable parameters, starting at the given values: the motors' torque
+    saturation (N.m) and the toes' Coulomb friction coefficient. Set in step mode (a
+    per-episode randomisation), they act from the next step."""
     return [real("hip_torque_limit", "parameter", hip, "N.m",
                  "hip motors' torque saturation", variability="tunable"),
             real("knee_torque_limit", "parameter", knee, "N.m",
-                 "knee motors' torque saturation", variability="tunable")]
+                 "knee motors' torque saturation", variability="tunable"),
+            real("friction", "parameter", friction, "",
+                 "toes' Coulomb friction coefficient", variability="tunable")]
 
 
-def checked_limits(values: np.ndarray, ref: dict[str, int]) -> np.ndarray:
-    """The (hip, knee) torque limits (N.m) held in ``values``, refused unless finite > 0."""
+def checked_tunables(values: np.ndarray, ref: dict[str, int]) -> tuple[np.ndarray, float]:
+    """The (hip, knee) torque limits (N.m) and the friction coefficient held in
+    ``values``; a limit that is not finite > 0, or a friction not finite >= 0, is refused."""
     limits = values[[ref["hip_torque_limit"], ref["knee_torque_limit"]]]
     for name, value in zip(("hip_torque_limit", "knee_torque_limit"), limits, strict=True):
         if not (math.isfinite(value) and value > 0):
             raise ConfigurationError(f"{name} must be a finite number > 0 N.m, got {value!r}")
-    return limits
+    mu = float(values[ref["friction"]])
+    if not (math.isfinite(mu) and mu >= 0):
+        raise ConfigurationError(f"friction must be a finite number >= 0, got {mu!r}")
+    return limits, mu
 
 
 def body_variables() -> list:
@@ -177,8 +184,7 @@ class ExudynLegged(Component):
         a = self.params.actuator
         n = len(self._legs)
         self._torque_limit = np.tile([a.hip_torque_limit, a.knee_torque_limit], n)
-        self._limit_refs = [self._ref[n] for n in ("hip_torque_limit", "knee_torque_limit")
-                            if n in self._ref]
+        self._contact_friction = self.friction     # what the contact objects hold
         self._speed_limit = np.tile([a.hip_speed_limit, a.knee_speed_limit], n)
         self._in_refs = np.array([self._ref[f"{leg}.{j}.torque"] for leg in self._legs
                                   for j in ("hip", "knee")])
@@ -216,7 +222,7 @@ class ExudynLegged(Component):
     def _variables(self) -> list:
         a = self.params.actuator
         return (leg_variables(self._legs) + body_variables() + local_variables(self._legs)
-                + limit_variables(a.hip_torque_limit, a.knee_torque_limit))
+                + tunable_variables(a.hip_torque_limit, a.knee_torque_limit, self.friction))
 
     def _add_leg(self, leg: str, base: int, base_position: np.ndarray, base_rotation: np.ndarray,
                  hip_local: np.ndarray, arm_local: np.ndarray) -> LegHandles:
@@ -410,9 +416,16 @@ class ExudynLegged(Component):
 
     # ------------------------------------------------------------------ stepping
     def _on_tune(self) -> None:
-        if len(self._limit_refs) == 2:
-            self._torque_limit[:] = np.tile(checked_limits(self._values, self._ref),
-                                            len(self._legs))
+        limits, mu = checked_tunables(self._values, self._ref)
+        self._torque_limit[:] = np.tile(limits, len(self._legs))
+        if mu != self._contact_friction:
+            contact = getattr(self, "contact", None)
+            if isinstance(contact, list):           # sphere-triangle pairs
+                for obj in contact:
+                    self.mbs.SetObjectParameter(obj, "dynamicFriction", mu)
+            elif contact is not None:               # general contact
+                contact.SetFrictionPairings(np.array([[mu]]))
+            self._contact_friction = mu
 
     def _on_exit_initialization(self) -> None:
         self._on_tune()     # parameters set before initialisation
@@ -597,7 +610,8 @@ class LaelapsPlant(ExudynLegged):
         False: the full mechanism (21 bodies). True: the reduced plant (9 bodies:
         massless parallelogram, foot fused to the tibia).
     friction : float
-        Coulomb friction coefficient of toe and ground. Default 1.2.
+        Coulomb friction coefficient of toe and ground. Default 1.2. Also the start of
+        the tunable parameter ``friction``, which may change between steps.
     contact_stiffness : float
         Normal penalty stiffness, N/m. Default 3e5.
     contact_damping : float

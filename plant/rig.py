@@ -18,7 +18,7 @@ from cosim.component import real
 from cosim.errors import ConfigurationError
 
 from .laelaps import LEGS
-from .quadruped import ExudynLegged, leg_variables, limit_variables, local_variables
+from .quadruped import ExudynLegged, leg_variables, local_variables, tunable_variables
 
 
 class LegRig(ExudynLegged):
@@ -56,8 +56,8 @@ class LegRig(ExudynLegged):
                 + [real("slider.z", "output", 0.0, "m", "height of the hip axis, world"),
                    real("slider.vz", "output", 0.0, "m/s", "vertical speed of the slider")]
                 + local_variables(self._legs)
-                + limit_variables(self.params.actuator.hip_torque_limit,
-                                  self.params.actuator.knee_torque_limit))
+                + tunable_variables(self.params.actuator.hip_torque_limit,
+                                    self.params.actuator.knee_torque_limit, self.friction))
 
     def _base_body(self) -> int:
         return self.slider

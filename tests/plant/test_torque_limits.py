@@ -85,10 +85,13 @@ def test_the_option_sets_the_tunable_parameter_s_start():
     assert plant.get("knee_torque_limit") == 42.0 and plant.get("hip_torque_limit") == 45.0
 
 
-def test_the_minimal_plant_s_tuned_friction_gives_the_option_s_motion():
+@pytest.mark.parametrize("kind", PLANTS)
+def test_a_tuned_friction_gives_the_option_s_motion(kind):
     """Friction set between steps moves the robot as the same value given as the option
     does (tests/plant/test_friction.py checks that option against physics), and a
     restore brings the old value back."""
+    make = PLANTS[kind]
+
     def scissor(leg: str, t: float) -> tuple[float, float]:   # front hips forward, hind back
         start = StartPose()
         return start.hip + (0.3 if leg.endswith("F") else -0.3) * min(1.0, t / 0.2), start.knee
@@ -99,16 +102,18 @@ def test_the_minimal_plant_s_tuned_friction_gives_the_option_s_motion():
             plant.set("friction", tune)
         return run_pd(plant, 0.4, scissor, record=lambda p: p.get("body.x"))
 
-    icy_option = body_x(MinimalPlant(friction=0.05))
-    icy_tuned = body_x(MinimalPlant(), tune=0.05)
-    grippy = body_x(MinimalPlant())
-    assert icy_tuned == pytest.approx(icy_option, abs=1e-12)
-    assert max(abs(a - b) for a, b in zip(icy_option, grippy, strict=True)) > 1e-3
-    plant = started(MinimalPlant())
+    icy_option = body_x(make(friction=0.05))
+    icy_tuned = body_x(make(), tune=0.05)
+    grippy = body_x(make())
+    assert icy_tuned == pytest.approx(icy_option, abs=1e-9)
+    assert max(abs(a - b) for a, b in zip(icy_option, grippy, strict=True)) > 0.05
+    plant = started(make())
     snap = plant.get_state()
     plant.set("friction", 0.05)
     plant.set_state(snap)
     assert plant.get("friction") == 1.2
+    restored = run_pd(plant, 0.4, scissor, record=lambda p: p.get("body.x"))
+    assert restored == pytest.approx(grippy, abs=1e-9)
     with pytest.raises(ConfigurationError, match="friction must be a finite number >= 0"):
         plant.set("friction", -0.1)
     assert plant.get("friction") == 1.2
