@@ -200,8 +200,7 @@ class EnvConfig:
 #: comes from the plant, the component names from the scenario itself).
 TASK_KEYS = ("agent_period", "time_limit", "goal_distance", "max_roll", "max_pitch", "max_yaw",
              "max_lateral", "w_forward", "w_drift", "w_heading", "fall_penalty", "xc_range",
-             "yc_range", "start_jitter", "observe",
-             "randomize_parameters")
+             "yc_range", "start_jitter", "observe", "randomize_parameters")
 
 
 def _randomize_entries(table: object, path: str | Path
