@@ -74,7 +74,8 @@ def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
                         help="episode time limit, s (default: the scenario's [task] "
                              "time_limit, else 30)")
     parser.add_argument("--serial", action="store_true",
-                        help="evaluate in the training process instead of a second one")
+                        help="evaluate in the training process instead of a second one "
+                             "(with --resume: the run's own unless given)")
     parser.add_argument("--start-jitter", type=float, default=None, metavar="S",
                         help="seeded random start of training episodes, 0..S s of neutral "
                              "trotting (default: the scenario's [task] start_jitter, else 0: "
@@ -93,7 +94,8 @@ def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
                              "paper's; smaller when refining a trained actor; with --resume: "
                              "the run's own unless given)")
     parser.add_argument("--keep-actors", action="store_true",
-                        help="also keep the actor of every evaluation (actor_step_NNNNNN.pt)")
+                        help="also keep the actor of every evaluation (actor_step_NNNNNN.pt; "
+                             "with --resume: the run's own unless given)")
     parser.add_argument("--buffer-size", type=int, default=None, metavar="N",
                         help="replay buffer capacity, transitions (default 10000, the "
                              "paper's; with --resume: the run's own unless given)")
@@ -145,10 +147,12 @@ def train_command(args: argparse.Namespace) -> int:
     if settings["batch_size"] > settings["buffer_size"]:
         raise CliError(f"--batch-size {settings['batch_size']} exceeds the replay buffer "
                        f"({settings['buffer_size']} transitions)")
-    config = replace(base, keep_actors=args.keep_actors, total_steps=args.steps or base.total_steps,
+    keep_actors = args.keep_actors or bool(run_own.get("keep_actors", False))
+    parallel_eval = not args.serial and bool(run_own.get("parallel_eval", True))
+    config = replace(base, keep_actors=keep_actors, total_steps=args.steps or base.total_steps,
                      eval_interval=args.eval_interval or run_own.get("eval_interval",
                                                                      base.eval_interval),
-                     parallel_eval=not args.serial, init_policy=args.init_policy,
+                     parallel_eval=parallel_eval, init_policy=args.init_policy,
                      init_checkpoint=args.init_checkpoint,
                      ddpg=replace(base.ddpg, **settings))
     result = train(env_fn, config, out, resume=args.resume)
@@ -190,8 +194,9 @@ def _check_run_settings(out: Path, settings: dict[str, Any], resume: bool) -> No
 def _run_settings(out: Path) -> dict[str, Any]:
     """The run's own settings that the CLI sets (``out``/config.json); {} if unreadable.
 
-    The evaluation interval, and the DDPG seed, actor delay, noise, replay and update
-    settings: what a resume must repeat, so it takes them from the run unless given.
+    The evaluation interval, whether it evaluates in a second process and keeps every
+    evaluation's actor, and the DDPG seed, actor delay, noise, replay and update settings:
+    what a resume must repeat, so it takes them from the run unless given.
     """
     types = {"seed": int, "actor_delay": int, "ou_sigma": float, "buffer_size": int,
              "batch_size": int, "updates_per_step": int}
@@ -201,6 +206,9 @@ def _run_settings(out: Path) -> dict[str, Any]:
                if name in config["ddpg"]}
         if "eval_interval" in config:
             own["eval_interval"] = int(config["eval_interval"])
+        for name in ("keep_actors", "parallel_eval"):
+            if isinstance(config.get(name), bool):
+                own[name] = config[name]
         return own
     except (OSError, ValueError, KeyError, TypeError):
         return {}

@@ -113,6 +113,12 @@ def test_train_refines_the_shipped_policy(tmp_path, capsys):
     config = json.loads((out / "config.json").read_text())
     assert config["ddpg"]["ou_sigma"] == 0.05 and config["keep_actors"]
     assert (out / "actor_step_000002.pt").is_file()
+    resume = [a for a in resume if a not in ("--serial", "--keep-actors")]
+    resume[resume.index("--steps") + 1] = "3"
+    assert main(resume) == 0                    # a resume keeps the run's serial, kept actors
+    config = json.loads((out / "config.json").read_text())
+    assert config["keep_actors"] and not config["parallel_eval"]
+    assert (out / "actor_step_000003.pt").is_file()
 
 
 def test_train_takes_replay_and_update_settings_and_keeps_them_on_resume(tmp_path, capsys):
