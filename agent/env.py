@@ -350,8 +350,9 @@ class LaelapsEnv(gym.Env):
         """How many distinct starts the start jitter draws from: 0 .. ``start_count - 1``
         master steps of neutral trotting (1 without jitter).
 
-        Without ``randomize`` an episode of a deterministic policy depends on its start
-        alone, so this many episodes are all the task has; ``reset(options={"start_steps":
+        Without ``randomize`` or ``config.randomize_parameters`` an episode of a
+        deterministic policy depends on its start alone, so this many episodes are all the
+        task has; ``reset(options={"start_steps":
         k})`` runs start k.
         """
         return start_count(self.config.start_jitter, self.master.step_size)
