@@ -85,12 +85,16 @@ def test_the_option_sets_the_tunable_parameter_s_start():
     assert plant.get("knee_torque_limit") == 42.0 and plant.get("hip_torque_limit") == 45.0
 
 
-@pytest.mark.parametrize("kind", PLANTS)
+CONTACTS = {**PLANTS, "exudyn-general-contact":
+            lambda **kw: LaelapsPlant(reduced=True, contact_model="general", **kw)}
+
+
+@pytest.mark.parametrize("kind", CONTACTS)
 def test_a_tuned_friction_gives_the_option_s_motion(kind):
     """Friction set between steps moves the robot as the same value given as the option
     does (tests/plant/test_friction.py checks that option against physics), and a
-    restore brings the old value back."""
-    make = PLANTS[kind]
+    restore brings the old value back. On Exudyn both contact formulations."""
+    make = CONTACTS[kind]
 
     def scissor(leg: str, t: float) -> tuple[float, float]:   # front hips forward, hind back
         start = StartPose()
