@@ -20,7 +20,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from cosim import ConfigurationError, Master, StepFailed
+from cosim import Causality, ConfigurationError, Master, StepFailed, Variability
 from cosim.scenario import ScenarioError, read_scenario
 
 #: Paper toe numbering 1..4 = RH, RF, LF, LH (diagonal pairs RH+LF and RF+LH).
@@ -333,7 +333,8 @@ class LaelapsEnv(gym.Env):
         m = self.master
         for name, _, _ in self.config.randomize_parameters:
             var = m.variable(name)
-            if var.causality.value != "parameter" or var.variability.value != "tunable":
+            if var.causality is not Causality.PARAMETER \
+                    or var.variability is not Variability.TUNABLE:
                 raise ConfigurationError(
                     f"task.randomize_parameters: {name} is a {var.variability.value} "
                     f"{var.causality.value}; expected a tunable parameter (one that may "
