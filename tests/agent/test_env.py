@@ -29,7 +29,7 @@ class KinematicRobot(Component):
             ("yaw", "rad"), ("wx", "rad/s"), ("wy", "rad/s"), ("wz", "rad/s"))]
         params = [real("speed", "parameter", speed, "m/s", variability="tunable")]
         super().__init__(inputs + outputs + params)
-        self.speed, self.lateral, self.gain, self.fail_at = speed, lateral_speed, yaw_gain, fail_at
+        self.lateral, self.gain, self.fail_at = lateral_speed, yaw_gain, fail_at
 
     def _on_do_step(self, t, h):
         if t >= self.fail_at:
