@@ -104,8 +104,10 @@ class TrainConfig:
         Training checkpoint (or a run folder holding one) whose actor, critic and targets
         the networks start from; the replay buffer, optimisers, noise and counters start
         fresh. For a task that differs from the checkpoint's (another reward, more
-        observed values, which get zero-weight inputs as with ``init_policy``). At most
-        one of ``init_policy`` and ``init_checkpoint``.
+        observed values, which get zero-weight inputs as with ``init_policy``). Given
+        with ``init_policy``: the critic and its target from the checkpoint, the actor
+        and its target from the policy (refine a chosen actor of a run with that run's
+        trained critic).
     ddpg : DDPGConfig
         The algorithm's settings (the paper's defaults).
     """
@@ -131,9 +133,6 @@ class TrainConfig:
                 raise ConfigurationError(
                     f"TrainConfig.{name} must be >= 1, got {getattr(self, name)}"
                 )
-        if self.init_policy is not None and self.init_checkpoint is not None:
-            raise ConfigurationError(
-                "TrainConfig: give init_policy or init_checkpoint, not both")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-type dictionary, for JSON and checkpoints."""
@@ -381,10 +380,10 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
     agent = DDPG(obs_dim, act_dim, config.ddpg)
     loop = _Loop()
     if payload is None:
-        if config.init_policy is not None:
-            start_from_policy(agent, Path(config.init_policy), names)
-        elif config.init_checkpoint is not None:
+        if config.init_checkpoint is not None:
             start_from_checkpoint(agent, Path(config.init_checkpoint), names)
+        if config.init_policy is not None:   # over the checkpoint's actor, if both
+            start_from_policy(agent, Path(config.init_policy), names)
         obs, _ = env.reset(seed=config.ddpg.seed)
         agent.begin_episode()
     else:

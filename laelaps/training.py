@@ -85,7 +85,8 @@ def _add_train_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--init-checkpoint", metavar="RUN", default=None,
                         help="start actor, critic and targets from this run folder's (or "
                              "checkpoint file's) networks, with a fresh replay buffer: for a "
-                             "changed task; values the run did not observe get zero weights")
+                             "changed task; values the run did not observe get zero weights; "
+                             "with --init-policy: the critic from here, the actor from there")
     parser.add_argument("--actor-delay", type=int, default=None, metavar="N",
                         help="critic-only gradient steps before the actor learns (default 0; "
                              "with --resume: the run's own)")
@@ -127,8 +128,6 @@ def train_command(args: argparse.Namespace) -> int:
     if args.init_policy is not None and not Path(args.init_policy).is_file():
         raise CliError(f"--init-policy: no policy file {args.init_policy}")
     if args.init_checkpoint is not None:
-        if args.init_policy is not None:
-            raise CliError("give --init-policy or --init-checkpoint, not both")
         source = Path(args.init_checkpoint)
         if not (source.is_file() or (source / CHECKPOINT_NAME).is_file()):
             raise CliError(f"--init-checkpoint: no checkpoint file or run folder with one at "

@@ -21,7 +21,6 @@ from agent.warmstart import (
     start_from_policy,
     widen_inputs,
 )
-from cosim import ConfigurationError
 
 torch.set_num_threads(1)
 PENDULUM_NAMES = ("cos", "sin", "w")
@@ -109,8 +108,26 @@ def test_a_run_started_from_a_checkpoint_trains_on_with_the_new_input(tmp_path):
     res = train(named(("cos", "sin", "w", "bias")), config, tmp_path / "second")
     column = res.agent.critic.state_dict()["obs_layer.0.weight"][:, 3]
     assert torch.any(column != 0)            # it learns what the new value is worth
-    with pytest.raises(ConfigurationError, match="not both"):
-        replace(config, init_policy=str(res.latest_actor))
+
+
+def test_both_sources_give_the_checkpoints_critic_and_the_policys_actor(tmp_path):
+    first = train(named(PENDULUM_NAMES), SMALL, tmp_path / "first")
+    other = train(named(PENDULUM_NAMES), replace(SMALL, ddpg=replace(SMALL.ddpg, seed=9)),
+                  tmp_path / "other")
+    agent = DDPG(3, 1, SMALL.ddpg)
+    start_from_checkpoint(agent, tmp_path / "first", PENDULUM_NAMES)
+    start_from_policy(agent, other.latest_actor, PENDULUM_NAMES)
+    config = replace(SMALL, total_steps=1, eval_interval=1, init_checkpoint=str(tmp_path / "first"),
+                     init_policy=str(other.latest_actor),
+                     ddpg=replace(SMALL.ddpg, actor_delay=10, warmup=10))
+    res = train(named(PENDULUM_NAMES), config, tmp_path / "both")
+    obs = torch.tensor([[0.3, -0.9, 1.5]])
+    act = torch.tensor([[0.2]])
+    with torch.no_grad():      # one step, before any gradient step: the loaded networks
+        assert torch.equal(res.agent.actor(obs), agent.actor(obs))
+        assert not torch.equal(res.agent.actor(obs), first.agent.actor(obs))
+        assert torch.equal(res.agent.critic(obs, act), first.agent.critic(obs, act))
+        assert torch.equal(res.agent.critic_target(obs, act), agent.critic_target(obs, act))
 
 
 def test_sources_that_observe_more_or_other_sizes_are_refused(tmp_path):

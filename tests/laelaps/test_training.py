@@ -151,8 +151,6 @@ def test_train_takes_replay_and_update_settings_and_keeps_them_on_resume(tmp_pat
     (["--actor-delay", "-1"], "--actor-delay must be >= 0"),
     (["--noise-sigma", "-0.1"], "--noise-sigma must be >= 0"),
     (["--init-checkpoint", "no/such"], "--init-checkpoint: no checkpoint file or run folder"),
-    (["--init-checkpoint", "no/such", "--init-policy", str(ROOT / "policies" / "ramp_up_10.pt")],
-     "give --init-policy or --init-checkpoint, not both"),
 ])
 def test_bad_refine_options_are_one_line_errors(tmp_path, capsys, args, match):
     assert main(["train", TASK, "--out", str(tmp_path / "x"), *args]) == 2
