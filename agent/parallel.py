@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import pickle
+import signal
 import time
 import traceback
 from collections.abc import Callable, Mapping, Sequence
@@ -183,26 +184,37 @@ class SerialEvaluator:
 
 def _worker_main(conn: Any, env_fn: EnvFactory, obs_dim: int, act_dim: int,
                  hidden: tuple[int, int], seeds: list[int]) -> None:
-    """Body of the evaluation process: build the env once, answer jobs until told to stop."""
+    """Body of the evaluation process: build the env once, answer jobs until told to stop.
+
+    The parent owns the interrupt: this process ignores SIGINT (a Ctrl-C reaches the whole
+    process group; the parent then stops it politely) and ends quietly when the parent is
+    gone (the pipe closes), so that a killed training leaves no traceback behind.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     torch.set_num_threads(1)
     try:
         evaluator = SerialEvaluator(env_fn, obs_dim, act_dim, hidden, seeds)
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises
         conn.send(("error", -1, _describe(exc)))
         return
-    conn.send(("ready", -1, None))
-    while True:
-        job = conn.recv()
-        if job is None:
-            break
-        step, weights = job
-        try:
-            evaluator.submit(step, weights)
-            conn.send(("result", step, evaluator.poll()[0]))
-        except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises
-            conn.send(("error", step, _describe(exc)))
-    evaluator.close()
-    conn.close()
+    try:
+        conn.send(("ready", -1, None))
+        while True:
+            job = conn.recv()
+            if job is None:
+                break
+            step, weights = job
+            try:
+                evaluator.submit(step, weights)
+                reply = ("result", step, evaluator.poll()[0])
+            except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises
+                reply = ("error", step, _describe(exc))
+            conn.send(reply)
+    except (EOFError, OSError):     # the parent is gone (killed): nobody to answer
+        pass
+    finally:
+        evaluator.close()
+        conn.close()
 
 
 def _describe(exc: BaseException) -> str:

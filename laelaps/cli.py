@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -289,6 +291,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from cosim import CosimError
 
+    previous = _interrupt_on_sigterm()
     try:
         return int(_load_handler(args.handler)(args) or 0)
     except (CliError, CosimError, OSError) as exc:
@@ -297,6 +300,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
+
+
+def _interrupt_on_sigterm() -> Any:
+    """Let a SIGTERM (``kill``, a scheduler's stop) take the Ctrl-C path.
+
+    A command then stops as on Ctrl-C: a training closes its evaluation process and keeps
+    its last checkpoint, a run writes what it recorded, and the one-line "interrupted"
+    replaces Python's silent death. Returns the handler it replaced (None off the main
+    thread, where signals cannot be handled).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _raise_interrupt)
 
 
 def _describe(exc: BaseException) -> str:

@@ -361,3 +361,30 @@ def test_the_shipped_reference_controller_actors_reach_the_end(tmp_path, capsys,
     assert all(ep["sim_time"] < 40.0 for ep in goals)  # the slowest of 211: 27 s
     assert sum(abs(ep["drift"]) <= 0.05 for ep in goals) >= within
     assert all(ep["max_torque"] <= 50.0 + 1e-9 for ep in episodes)
+
+
+def test_a_killed_training_stops_as_on_ctrl_c_without_a_traceback(tmp_path):
+    """SIGTERM to a training that evaluates in a second process: one line, exit 130,
+    and the evaluation process gone quietly."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "laelaps", "train", TASK, "--out", str(out), "--steps", "100000",
+         "--eval-interval", "5", "--time-limit", "3", "--seed", "1"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+        env={**os.environ, "PYTHONWARNINGS": "ignore"})
+    deadline = time.monotonic() + 240
+    while not (out / "checkpoint.pt").is_file():        # past the first evaluation
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "no checkpoint within 240 s"
+        time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "Error" not in err, err
+    assert err.strip().splitlines()[-1] == "laelaps: interrupted"
