@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -366,25 +371,21 @@ def test_the_shipped_reference_controller_actors_reach_the_end(tmp_path, capsys,
 def test_a_killed_training_stops_as_on_ctrl_c_without_a_traceback(tmp_path):
     """SIGTERM to a training that evaluates in a second process: one line, exit 130,
     and the evaluation process gone quietly."""
-    import os
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    out = tmp_path / "run"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "laelaps", "train", TASK, "--out", str(out), "--steps", "100000",
-         "--eval-interval", "5", "--time-limit", "3", "--seed", "1"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
-        env={**os.environ, "PYTHONWARNINGS": "ignore"})
-    deadline = time.monotonic() + 240
-    while not (out / "checkpoint.pt").is_file():        # past the first evaluation
-        assert proc.poll() is None, proc.communicate()
-        assert time.monotonic() < deadline, "no checkpoint within 240 s"
-        time.sleep(0.5)
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=120)
+    out, log = tmp_path / "run", tmp_path / "stderr.txt"
+    with open(log, "w") as stderr:       # a file, not a pipe: nothing can block on it
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "laelaps", "train", TASK, "--out", str(out), "--steps",
+             "100000", "--eval-interval", "5", "--time-limit", "3", "--seed", "1"],
+            stdout=subprocess.DEVNULL, stderr=stderr, cwd=ROOT,
+            env={**os.environ, "PYTHONWARNINGS": "ignore"})
+        deadline = time.monotonic() + 240
+        while not (out / "checkpoint.pt").is_file():    # past the first evaluation
+            assert proc.poll() is None, log.read_text()
+            assert time.monotonic() < deadline, "no checkpoint within 240 s"
+            time.sleep(0.5)
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=120)
+    err = log.read_text()
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "Error" not in err, err
     assert err.strip().splitlines()[-1] == "laelaps: interrupted"
