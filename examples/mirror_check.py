@@ -11,7 +11,7 @@ diagonal pairs swapped), and with itself after a 1e-9 m change of one hip. A sym
 model gives mirrored motion (y, roll and yaw change sign). Differences larger than those
 the 1e-9 m change makes are asymmetry, not chaos.
 
-Run: .venv/bin/python examples/mirror_check.py [--ramp-deg -10] [--seconds 4]
+Run: .venv/bin/python examples/mirror_check.py [--ramp-deg -10] [--seconds 4] [--plant exudyn]
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ import numpy as np
 from controller import LaelapsController
 from cosim import Master
 from cosim.master import matching_connections
-from plant import MinimalPlant
+from plant import LaelapsPlant, MinimalPlant
 from plant.laelaps import LaelapsParameters
 
 TROT = {"LF": 0.0, "RF": math.pi, "LH": math.pi, "RH": 0.0}
@@ -34,16 +34,17 @@ POSE = ("x", "y", "z", "roll", "pitch", "yaw")
 MIRROR_SIGN = np.array([1, -1, 1, -1, 1, -1])  # y, roll and yaw change sign
 STEP = 1e-3  # s, the control period the master steps at
 PRINT_EVERY = 0.5  # s, between the printed yaw and y values
+PLANTS = {"minimal": MinimalPlant, "exudyn": LaelapsPlant}
 
 
 def trot(hips: tuple[float, float], phases: dict[str, float], seconds: float,
-         ramp_deg: float, reduced: bool = True) -> np.ndarray:
+         ramp_deg: float, reduced: bool = True, plant: str = "minimal") -> np.ndarray:
     """Body pose (x, y, z m; roll, pitch, yaw rad) at each 1 ms step of a fixed-centre trot."""
     params = LaelapsParameters()
     params = replace(params, body=replace(params.body, hip_y_left=hips[0], hip_y_right=hips[1]))
     terrain = "flat" if ramp_deg == 0 else "ramp"
-    comps = {"plant": MinimalPlant(terrain=terrain, ramp_angle_deg=ramp_deg or 10.0,
-                                   params=params, reduced=reduced),
+    comps = {"plant": PLANTS[plant](terrain=terrain, ramp_angle_deg=ramp_deg or 10.0,
+                                    params=params, reduced=reduced),
              "controller": LaelapsController()}
     master = Master(comps, matching_connections(comps, "controller", "plant")
                     + matching_connections(comps, "plant", "controller"), step_size=STEP)
@@ -63,6 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ramp-deg", type=float, default=-10.0,
                         help="ramp angle, deg (negative down; 0: flat; default -10)")
     parser.add_argument("--seconds", type=float, default=4.0, help="trot length, s (default 4)")
+    parser.add_argument("--plant", choices=sorted(PLANTS), default="minimal",
+                        help="the reduced plant to trot (default minimal)")
     args = parser.parse_args(argv)
     if not args.seconds > 0:
         parser.error(f"--seconds must be > 0, got {args.seconds}")
@@ -71,13 +74,13 @@ def main(argv: list[str] | None = None) -> int:
     every = int(round(PRINT_EVERY / STEP))
     for label, h in (("as modelled", hips), ("symmetric hips", (0.2, -0.2)),
                      ("hips mirrored", (-hips[1], -hips[0]))):
-        pose = trot(h, TROT, args.seconds, args.ramp_deg)
+        pose = trot(h, TROT, args.seconds, args.ramp_deg, plant=args.plant)
         marks = ", ".join(f"{(i + 1) * STEP:.1f} s: {pose[i, 5]:+.3f}/{pose[i, 1]:+.3f}"
                           for i in range(every - 1, len(pose), every))
         print(f"{label:>15} (hips {h[0]:+.3f}, {h[1]:+.3f}) yaw/y: {marks}")
-    base = trot(hips, TROT, 1.0, args.ramp_deg)
-    mirrored = trot((-hips[1], -hips[0]), MIRRORED_TROT, 1.0, args.ramp_deg)
-    nudged = trot((hips[0] + 1e-9, hips[1]), TROT, 1.0, args.ramp_deg)
+    base = trot(hips, TROT, 1.0, args.ramp_deg, plant=args.plant)
+    mirrored = trot((-hips[1], -hips[0]), MIRRORED_TROT, 1.0, args.ramp_deg, plant=args.plant)
+    nudged = trot((hips[0] + 1e-9, hips[1]), TROT, 1.0, args.ramp_deg, plant=args.plant)
     print("largest difference, roll and yaw (rad): the mirror image | the 1e-9 m change")
     for until in (0.05, 0.2, 0.5, 1.0):
         n = int(round(until / STEP))
