@@ -122,3 +122,21 @@ def test_derated_knee_variant_differs_from_its_base_in_the_knee_limit_only(path)
     model = variant.build(record=False).components["plant"]
     assert model.params.actuator.knee_torque_limit == 42.0
     assert model.params.actuator.hip_torque_limit == 50.0
+
+
+PERIOD05 = sorted(p for p in SCENARIOS if p.stem.endswith("_period05"))
+
+
+def test_there_are_half_second_variants():
+    assert len(PERIOD05) >= 3
+
+
+@pytest.mark.parametrize("path", PERIOD05, ids=[p.stem for p in PERIOD05])
+def test_half_second_variant_differs_from_its_base_in_the_agent_period_only(path):
+    variant, base = read_variant_and_base(path, "_period05", "")
+    assert variant.task["agent_period"] == 0.5 and base.task["agent_period"] == 1.0
+    same = replace(variant, path=base.path, description=base.description,
+                   task={**variant.task, "agent_period": 1.0})
+    assert same == base
+    config = EnvConfig.from_task(variant.task, path)
+    assert config.agent_period == 0.5
