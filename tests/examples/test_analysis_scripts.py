@@ -267,3 +267,27 @@ def test_leg_loads_carry_the_weight_and_name_bad_input(capsys):
     assert len(lines) == 4 and lines[-1].startswith("all")
     assert loads.main(["baseline", str(task), "--periods", "0"]) == 2
     assert "--periods must be >= 1" in capsys.readouterr().err
+
+
+def test_sensitivity_check_a_fine_step_keeps_a_tiny_change_tiny(capsys):
+    check = _load("sensitivity_check")
+    # the minimal plant at 5e-5 s, 1 s of trot: the 1e-9 m change stays within 1e-6 rad
+    # (at its default 5e-4 s it grows to about 1e-3 rad in that time; docs/plant.md)
+    base = check.trot("minimal", 0.0, 1.0, internal_step=5e-5, rolling_toes=True)
+    nudged = check.trot("minimal", check.NUDGE, 1.0, internal_step=5e-5, rolling_toes=True)
+    assert np.abs(base - nudged)[:, 3:].max() < 1e-6
+    assert np.abs(base[:, 5]).max() > 0.01  # the trot does turn: the check is not vacuous
+    assert check.main(["--seconds", "0.5"]) == 0
+    out = capsys.readouterr().out
+    assert "minimal, internal step 0.0005 s; left hips moved 1e-09 m" in out
+    assert out.count(" s  ") == 1
+
+
+def test_sensitivity_check_refuses_bad_input(capsys):
+    check = _load("sensitivity_check")
+    for argv, message in ((["--seconds", "0"], "--seconds must be > 0"),
+                          (["--internal-step", "-1"], "--internal-step must be > 0"),
+                          (["--plant", "exudyn", "--rolling-toes"], "an option of the minimal")):
+        with pytest.raises(SystemExit):
+            check.main(argv)
+        assert message in capsys.readouterr().err

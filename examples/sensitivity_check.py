@@ -1,0 +1,87 @@
+"""How much does a 1e-9 m change of one hip move the trotting robot? Chaos or the step?
+
+Runs the fixed-centre trot up the 10 deg ramp (the reference controller, reduced plant)
+twice, the second time with the left hips moved 1e-9 m outward, and prints the largest
+roll and yaw difference (rad) and the first run's yaw and lateral position y (m) after
+0.5, 1, 2 and 4 s. A well-conditioned simulation keeps the difference near 1e-9; one
+whose step map jumps (a contact or friction switch inside a linearly implicit step)
+amplifies it to the size of the motion within a second.
+
+Run: .venv/bin/python examples/sensitivity_check.py --plant minimal --internal-step 5e-5
+     [--rolling-toes] [--seconds 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+
+import numpy as np
+
+from controller import LaelapsController
+from cosim import Master
+from cosim.master import matching_connections
+from plant import LaelapsPlant, MinimalPlant
+from plant.laelaps import LaelapsParameters
+
+PLANTS = {"minimal": MinimalPlant, "exudyn": LaelapsPlant}
+POSE = ("x", "y", "z", "roll", "pitch", "yaw")
+STEP = 1e-3       # s, the control period
+NUDGE = 1e-9      # m, the change of the left hips' lateral position
+MARKS = (0.5, 1.0, 2.0, 4.0)  # s, when the differences are printed
+
+
+def trot(plant: str, nudge: float, seconds: float, **options) -> np.ndarray:
+    """Body pose (m, rad) at each 1 ms step of the fixed-centre reference trot."""
+    p = LaelapsParameters()
+    p = replace(p, body=replace(p.body, hip_y_left=p.body.hip_y_left + nudge))
+    comps = {"plant": PLANTS[plant](terrain="ramp", ramp_angle_deg=10.0, params=p,
+                                    reduced=True, **options),
+             "controller": LaelapsController(convention="reference", derivative="error")}
+    master = Master(comps, matching_connections(comps, "controller", "plant")
+                    + matching_connections(comps, "plant", "controller"), step_size=STEP)
+    master.initialize()
+    rows = []
+    for _ in range(int(round(seconds / STEP))):
+        master.step()
+        rows.append([master.get(f"plant.body.{n}") for n in POSE])
+    master.terminate()
+    return np.array(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--plant", choices=sorted(PLANTS), default="minimal",
+                        help="the reduced plant (default minimal)")
+    parser.add_argument("--internal-step", type=float, default=5e-4,
+                        help="the plant's internal step, s (default 5e-4, both plants' default)")
+    parser.add_argument("--rolling-toes", action="store_true",
+                        help="minimal plant: friction on the contact point's slip")
+    parser.add_argument("--seconds", type=float, default=2.0, help="trot length, s (default 2)")
+    args = parser.parse_args(argv)
+    if not args.seconds > 0:
+        parser.error(f"--seconds must be > 0, got {args.seconds}")
+    if not args.internal_step > 0:
+        parser.error(f"--internal-step must be > 0, got {args.internal_step}")
+    if args.rolling_toes and args.plant != "minimal":
+        parser.error("--rolling-toes is an option of the minimal plant")
+    options = {"internal_step": args.internal_step}
+    if args.rolling_toes:
+        options["rolling_toes"] = True
+    base = trot(args.plant, 0.0, args.seconds, **options)
+    nudged = trot(args.plant, NUDGE, args.seconds, **options)
+    print(f"{args.plant}, internal step {args.internal_step:g} s"
+          f"{', rolling toes' if args.rolling_toes else ''}; left hips moved {NUDGE:g} m")
+    print("  until   roll diff  yaw diff | yaw      y")
+    for until in MARKS:
+        n = int(round(until / STEP))
+        if n > len(base):
+            break
+        d = np.abs(base[:n] - nudged[:n]).max(axis=0)
+        print(f"  {until:4.1f} s  {d[3]:.1e}    {d[5]:.1e}  | {base[n - 1, 5]:+.3f}  "
+              f"{base[n - 1, 1]:+.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
