@@ -345,6 +345,12 @@ REFERENCE_ACTORS = [
      4, 2),
     ("ramp_up_10_lateral_knee42_full_reference.pt", "ramp_up_15_minimal_lateral_reference.toml",
      4, 3),
+    # that actor refined on the minimal plant at a 5e-5 s step: 210/211, 208 within; 15 deg
+    # 198/211, 197 within
+    ("ramp_up_10_lateral_finestep_reference.pt", "ramp_up_10_minimal_lateral_reference.toml",
+     4, 4),
+    ("ramp_up_10_lateral_finestep_reference.pt", "ramp_up_15_minimal_lateral_reference.toml",
+     3, 3),
 ]
 
 
@@ -353,11 +359,11 @@ REFERENCE_ACTORS = [
                               for a in REFERENCE_ACTORS])
 def test_the_shipped_reference_controller_actors_reach_the_end(tmp_path, capsys, policy,
                                                                scenario, ends, within):
-    # docs/results.md, "Fourteenth" to "Eighteenth session": trained on the reference
+    # docs/results.md, "Fourteenth" to "Twenty-first session": trained on the reference
     # implementation's controller (scenarios/*_reference.toml) at d 10, the lateral ones
     # observing y and vy too (drift5: trained with the drift weight 5, knee42: and on
-    # derated knees, knee42_full: then refined on Table I's; evaluated on the paper's
-    # task); seeds 0-4 are reported ones
+    # derated knees, knee42_full: then refined on Table I's, finestep: then on the minimal
+    # plant at 5e-5 s; evaluated on the paper's task); seeds 0-4 are reported ones
     assert main(["evaluate", str(ROOT / "policies" / policy), str(ROOT / "scenarios" / scenario),
                  "--episodes", "5", "--seed", "0", "--out", str(tmp_path)]) == 0
     episodes = json.loads((last_line(capsys) / "evaluation.json").read_text())["episode"]
