@@ -8,12 +8,13 @@ whose step map jumps (a contact or friction switch inside a linearly implicit st
 amplifies it to the size of the motion within a second.
 
 Run: .venv/bin/python examples/sensitivity_check.py --plant minimal --internal-step 5e-5
-     [--rolling-toes] [--seconds 2]
+     [--rolling-toes] [--seconds 2] [--option contact_damping=0.0 ...]
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
 from dataclasses import replace
 
 import numpy as np
@@ -58,6 +59,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rolling-toes", action="store_true",
                         help="minimal plant: friction on the contact point's slip")
     parser.add_argument("--seconds", type=float, default=2.0, help="trot length, s (default 2)")
+    parser.add_argument("--option", action="append", default=[], metavar="NAME=VALUE",
+                        help="another plant option (a Python literal), repeatable")
     args = parser.parse_args(argv)
     if not args.seconds > 0:
         parser.error(f"--seconds must be > 0, got {args.seconds}")
@@ -68,10 +71,20 @@ def main(argv: list[str] | None = None) -> int:
     options = {"internal_step": args.internal_step}
     if args.rolling_toes:
         options["rolling_toes"] = True
-    base = trot(args.plant, 0.0, args.seconds, **options)
+    for item in args.option:
+        name, _, value = item.partition("=")
+        try:
+            options[name] = ast.literal_eval(value)
+        except (ValueError, SyntaxError):
+            parser.error(f"--option takes NAME=VALUE with a Python literal value, got {item!r}")
+    try:
+        base = trot(args.plant, 0.0, args.seconds, **options)
+    except TypeError as exc:
+        parser.error(f"a plant option is not one the {args.plant} plant takes: {exc}")
     nudged = trot(args.plant, NUDGE, args.seconds, **options)
+    extra = "".join(f", {item}" for item in args.option)
     print(f"{args.plant}, internal step {args.internal_step:g} s"
-          f"{', rolling toes' if args.rolling_toes else ''}; left hips moved {NUDGE:g} m")
+          f"{', rolling toes' if args.rolling_toes else ''}{extra}; left hips moved {NUDGE:g} m")
     print("  until   roll diff  yaw diff | yaw      y")
     for until in MARKS:
         n = int(round(until / STEP))

@@ -287,7 +287,10 @@ def test_sensitivity_check_refuses_bad_input(capsys):
     check = _load("sensitivity_check")
     for argv, message in ((["--seconds", "0"], "--seconds must be > 0"),
                           (["--internal-step", "-1"], "--internal-step must be > 0"),
-                          (["--plant", "exudyn", "--rolling-toes"], "an option of the minimal")):
+                          (["--plant", "exudyn", "--rolling-toes"], "an option of the minimal"),
+                          (["--option", "contact_damping=abc"], "NAME=VALUE with a Python"),
+                          (["--option", "no_such=1", "--seconds", "0.01"],
+                           "not one the minimal plant takes")):
         with pytest.raises(SystemExit):
             check.main(argv)
         assert message in capsys.readouterr().err
