@@ -12,6 +12,7 @@ model gives mirrored motion (y, roll and yaw change sign). Differences larger th
 the 1e-9 m change makes are asymmetry, not chaos.
 
 Run: .venv/bin/python examples/mirror_check.py [--ramp-deg -10] [--seconds 4] [--plant exudyn]
+     [--symmetric-data]
 """
 
 from __future__ import annotations
@@ -38,9 +39,14 @@ PLANTS = {"minimal": MinimalPlant, "exudyn": LaelapsPlant}
 
 
 def trot(hips: tuple[float, float], phases: dict[str, float], seconds: float,
-         ramp_deg: float, reduced: bool = True, plant: str = "minimal") -> np.ndarray:
-    """Body pose (x, y, z m; roll, pitch, yaw rad) at each 1 ms step of a fixed-centre trot."""
-    params = LaelapsParameters()
+         ramp_deg: float, reduced: bool = True, plant: str = "minimal",
+         data: LaelapsParameters | None = None) -> np.ndarray:
+    """Body pose (x, y, z m; roll, pitch, yaw rad) at each 1 ms step of a fixed-centre trot.
+
+    ``data``: the robot's parameters (default the reference model's); ``hips`` replaces
+    their lateral hip positions.
+    """
+    params = data or LaelapsParameters()
     params = replace(params, body=replace(params.body, hip_y_left=hips[0], hip_y_right=hips[1]))
     terrain = "flat" if ramp_deg == 0 else "ramp"
     comps = {"plant": PLANTS[plant](terrain=terrain, ramp_angle_deg=ramp_deg or 10.0,
@@ -66,6 +72,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=4.0, help="trot length, s (default 4)")
     parser.add_argument("--plant", choices=sorted(PLANTS), default="minimal",
                         help="the reduced plant to trot (default minimal)")
+    parser.add_argument("--symmetric-data", action="store_true",
+                        help="compare with the mirror image on left-right symmetric data "
+                             "(hips at +-0.2 m, planar links), where it must agree")
     args = parser.parse_args(argv)
     if not args.seconds > 0:
         parser.error(f"--seconds must be > 0, got {args.seconds}")
@@ -78,15 +87,22 @@ def main(argv: list[str] | None = None) -> int:
         marks = ", ".join(f"{(i + 1) * STEP:.1f} s: {pose[i, 5]:+.3f}/{pose[i, 1]:+.3f}"
                           for i in range(every - 1, len(pose), every))
         print(f"{label:>15} (hips {h[0]:+.3f}, {h[1]:+.3f}) yaw/y: {marks}")
-    base = trot(hips, TROT, 1.0, args.ramp_deg, plant=args.plant)
-    mirrored = trot((-hips[1], -hips[0]), MIRRORED_TROT, 1.0, args.ramp_deg, plant=args.plant)
-    nudged = trot((hips[0] + 1e-9, hips[1]), TROT, 1.0, args.ramp_deg, plant=args.plant)
-    print("largest difference, roll and yaw (rad): the mirror image | the 1e-9 m change")
-    for until in (0.05, 0.2, 0.5, 1.0):
+    data = LaelapsParameters().mirror_symmetric() if args.symmetric_data else None
+    if data is not None:
+        hips = (data.body.hip_y_left, data.body.hip_y_right)
+    kw = {"plant": args.plant, "data": data}
+    base = trot(hips, TROT, 1.0, args.ramp_deg, **kw)
+    mirrored = trot((-hips[1], -hips[0]), MIRRORED_TROT, 1.0, args.ramp_deg, **kw)
+    nudged = trot((hips[0] + 1e-9, hips[1]), TROT, 1.0, args.ramp_deg, **kw)
+    print(f"{'symmetric' if data is not None else 'the reference'} data; largest difference, "
+          "roll and yaw (rad), and of the whole pose (m, rad): the mirror image | the 1e-9 m "
+          "change")
+    for until in (0.05, 0.1, 0.2, 0.3, 0.5, 1.0):
         n = int(round(until / STEP))
         m = np.abs(base[:n] - MIRROR_SIGN * mirrored[:n]).max(axis=0)
         c = np.abs(base[:n] - nudged[:n]).max(axis=0)
-        print(f"  first {until:.2f} s: {m[3]:.2e} {m[5]:.2e} | {c[3]:.2e} {c[5]:.2e}")
+        print(f"  first {until:.2f} s: {m[3]:.2e} {m[5]:.2e} {m.max():.2e} | "
+              f"{c[3]:.2e} {c[5]:.2e} {c.max():.2e}")
     return 0
 
 

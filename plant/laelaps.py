@@ -18,7 +18,7 @@ a positive (counter-clockwise in the leg plane) rotation swings the toe forward.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -54,6 +54,15 @@ class LinkParameters:
         """The 3x3 inertia tensor about the centre of mass, kg.m^2."""
         xx, xy, xz, yy, yz, zz = self.inertia
         return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+
+    def planar(self) -> LinkParameters:
+        """This link without its lateral CoM offset and lateral products of inertia.
+
+        A planar link is its own mirror image in its plane (link frame z is lateral).
+        """
+        xx, xy, _, yy, _, zz = self.inertia
+        return LinkParameters(self.mass, (self.com[0], self.com[1], 0.0),
+                              (xx, xy, 0.0, yy, 0.0, zz))
 
 
 @dataclass(frozen=True)
@@ -302,6 +311,19 @@ class LaelapsParameters:
     def total_mass(self) -> float:
         """Body plus four legs, kg."""
         return self.body.mass + 4.0 * self.leg_mass
+
+    def mirror_symmetric(self, hip_y: float = 0.2) -> LaelapsParameters:
+        """The robot with left-right symmetric data: hips at +-``hip_y`` (m), planar links.
+
+        The reference model is not symmetric (its hips, and one leg's link data on all four
+        legs); this variant is, so a plant and its mirror image must move alike
+        (tests/plant/test_symmetry.py, examples/mirror_check.py ``--symmetric-data``).
+        """
+        g = self.leg
+        leg = replace(g, femur=g.femur.planar(), tibia=g.tibia.planar(), foot=g.foot.planar(),
+                      arm=g.arm.planar(), rod=g.rod.planar())
+        return replace(self, leg=leg,
+                       body=replace(self.body, hip_y_left=hip_y, hip_y_right=-hip_y))
 
 
 def _rotate(v: np.ndarray, angle: float) -> np.ndarray:

@@ -21,26 +21,12 @@ from controller import LaelapsController
 from cosim import Master
 from cosim.master import matching_connections
 from plant import LaelapsPlant, MinimalPlant
-from plant.laelaps import LaelapsParameters, LinkParameters
+from plant.laelaps import LaelapsParameters
 
 TROT = {"LF": 0.0, "RF": math.pi, "LH": math.pi, "RH": 0.0}
 MIRRORED_TROT = {"LF": math.pi, "RF": 0.0, "LH": 0.0, "RH": math.pi}
 POSE = ("x", "y", "z", "roll", "pitch", "yaw")
 MIRROR_SIGN = np.array([1, -1, 1, -1, 1, -1])
-LINKS = ("femur", "tibia", "foot", "arm", "rod")
-
-
-def planar(link: LinkParameters) -> LinkParameters:
-    """``link`` without its lateral CoM offset and lateral products of inertia."""
-    xx, xy, _, yy, _, zz = link.inertia
-    return LinkParameters(link.mass, (link.com[0], link.com[1], 0.0), (xx, xy, 0.0, yy, 0.0, zz))
-
-
-def symmetric_parameters() -> LaelapsParameters:
-    """The robot with mirror-symmetric data: hips at +-0.2 m, planar links."""
-    p = LaelapsParameters()
-    leg = replace(p.leg, **{n: planar(getattr(p.leg, n)) for n in LINKS})
-    return replace(p, leg=leg, body=replace(p.body, hip_y_left=0.2, hip_y_right=-0.2))
 
 
 def mirrored(p: LaelapsParameters) -> LaelapsParameters:
@@ -77,14 +63,14 @@ def mirror_difference(plant_type, params: LaelapsParameters, seconds: float) -> 
 
 def test_the_exudyn_plant_moves_as_its_mirror_image():
     # 0.3 s: several toe touch-downs of both pairs; the Newton tolerance is 1e-8
-    diff = mirror_difference(LaelapsPlant, symmetric_parameters(), 0.3)
+    diff = mirror_difference(LaelapsPlant, LaelapsParameters().mirror_symmetric(), 0.3)
     assert diff.max() < 1e-6, dict(zip(POSE, diff, strict=True))
 
 
 def test_the_minimal_plant_moves_as_its_mirror_image():
     # its contact events amplify round-off after about 0.15 s (a 1e-9 m change does the
     # same), so only the first 0.1 s can tell; there the image agrees to round-off
-    diff = mirror_difference(MinimalPlant, symmetric_parameters(), 0.1)
+    diff = mirror_difference(MinimalPlant, LaelapsParameters().mirror_symmetric(), 0.1)
     assert diff.max() < 1e-12, dict(zip(POSE, diff, strict=True))
 
 
