@@ -36,10 +36,12 @@ class LaelapsController(Component):
     Parameters
     ----------
     parameters : ControllerParameters, optional
-        All constants; defaults are the paper's.
+        All constants; defaults reproduce the paper's results (the reference
+        implementation's ellipse and PID derivative on the error, gains p 700, i 1, d 10).
     convention : {"paper", "reference"}
-        Semi-axes of the ellipse: the paper's (a 0.06 horizontal, b 0.03 vertical) or
-        the reference code's (0.03, 0.06). Explicit ``a``/``b`` overrides win.
+        Semi-axes of the ellipse: the reference implementation's (a 0.03 horizontal,
+        b 0.06 vertical; the default, with which the learned trot works) or the paper's
+        printed ones (0.06, 0.03). Explicit ``a``/``b`` overrides win.
     **overrides
         Any field of :class:`ControllerParameters` (``p=800``, ``omega=20``, ...).
 
@@ -65,14 +67,14 @@ class LaelapsController(Component):
     (``laelaps ... --set controller.derivative=error``)."""
 
     def __init__(self, parameters: ControllerParameters | None = None, *,
-                 convention: str = "paper", **overrides: Any) -> None:
+                 convention: str = "reference", **overrides: Any) -> None:
         if parameters is None:
             parameters = ControllerParameters.with_convention(convention, **overrides)
         elif not isinstance(parameters, ControllerParameters):
             raise ConfigurationError(
                 f"parameters must be a ControllerParameters, got {type(parameters).__name__}"
             )
-        elif convention != "paper":
+        elif convention != "reference":
             raise ConfigurationError(
                 "give either parameters or convention, not both (the parameters already "
                 "hold the semi-axes a, b)"

@@ -43,7 +43,9 @@ class ControllerParameters:
     Parameters
     ----------
     a, b : float
-        Horizontal and vertical semi-axes of the toe ellipse, m (paper: 0.06, 0.03).
+        Horizontal and vertical semi-axes of the toe ellipse, m. Default: the reference
+        implementation's 0.03, 0.06 (the trot the shipped policies learned on); the
+        paper's printed values are 0.06, 0.03 (``convention="paper"``).
     omega : float
         Angular rate of the toe along the ellipse, rad/s (paper: 30).
     sense : float
@@ -76,11 +78,11 @@ class ControllerParameters:
     period : float
         Control period, s (1 kHz); ``do_step`` must be called with this step size.
     derivative : {"velocity", "difference", "error"}
-        Derivative term from the measured velocity input, from the backward difference
-        of the measured angle, or from the backward difference of the error (set-point
-        minus angle, as the reference's ros_control position controllers: the set-point's
-        own rate then acts as a velocity feed-forward). Constructor option only (not a
-        variable).
+        Derivative term from the measured velocity input (the printed equations), from
+        the backward difference of the measured angle, or from the backward difference
+        of the error (set-point minus angle, as the reference's ros_control position
+        controllers: the set-point's own rate then acts as a velocity feed-forward; the
+        default). Constructor option only (not a variable).
     hip_start, knee_start : float
         Motor angles held as the last valid command before the first valid IK
         solution, and start values of the measured-angle inputs, rad (the reference's
@@ -95,8 +97,8 @@ class ControllerParameters:
         change of xc takes 0.4 s, two gait cycles.
     """
 
-    a: float = SEMI_AXES["paper"][0]
-    b: float = SEMI_AXES["paper"][1]
+    a: float = SEMI_AXES["reference"][0]
+    b: float = SEMI_AXES["reference"][1]
     omega: float = 30.0
     sense: float = 1.0
     phase_LF: float = 0.0
@@ -118,7 +120,7 @@ class ControllerParameters:
     hip_speed_limit: float = 55.0 * 2.0 * math.pi / 60.0
     knee_speed_limit: float = 75.0 * 2.0 * math.pi / 60.0
     period: float = 1e-3
-    derivative: str = "velocity"
+    derivative: str = "error"
     hip_start: float = -0.30604
     knee_start: float = 0.21644
     xc_start: float = 0.0
@@ -170,7 +172,7 @@ class ControllerParameters:
                  f"derivative = {self.derivative!r}")
 
     @classmethod
-    def with_convention(cls, convention: str = "paper", **overrides: Any) -> ControllerParameters:
+    def with_convention(cls, convention: str = "reference", **overrides: Any) -> ControllerParameters:
         """Parameters with the semi-axes of ``convention`` ("paper" or "reference").
 
         ``overrides`` (field names) win over the convention's semi-axes.

@@ -127,20 +127,36 @@ def test_limits_make_the_loop_nonlinear_and_keep_torque_and_speed_bounded() -> N
 
 
 @pytest.mark.parametrize("joint", ["hip", "knee"])
-def test_margins_at_the_default_gains(joint) -> None:
+def test_margins_with_the_derivative_on_the_velocity(joint) -> None:
     sp = ServoParameters()
-    m = margins(sp.inertia(joint), getattr(sp, f"{joint}_damping"), ControllerParameters())
+    q = ControllerParameters(derivative="velocity")  # the printed equations' PID
+    m = margins(sp.inertia(joint), getattr(sp, f"{joint}_damping"), q)
     expected_pm = {"hip": 63.3, "knee": 67.8}[joint]  # docs/controller.md
     assert m["phase_margin_deg"] == pytest.approx(expected_pm, abs=0.2)
     assert math.isinf(m["gain_margin"])
-    loop = linear_loop(sp.inertia(joint), getattr(sp, f"{joint}_damping"),
-                       ControllerParameters())
+    loop = linear_loop(sp.inertia(joint), getattr(sp, f"{joint}_damping"), q)
     assert np.max(np.abs(np.linalg.eigvals(loop.A))) < 1.0  # closed loop stable
     # the Nyquist-frequency gain margin is where scaling all gains destabilises the loop
     factor = m["nyquist_gain_margin"]
     assert factor == pytest.approx({"hip": 12.55, "knee": 8.01}[joint], abs=0.01)
-    q = ControllerParameters()
     for scale, stable in ((0.98 * factor, True), (1.02 * factor, False)):
         scaled = replace(q, p=q.p * scale, i=q.i * scale, d=q.d * scale)
         poles = np.linalg.eigvals(linear_loop(sp.inertia(joint), 0.05, scaled).A)
+        assert bool(np.max(np.abs(poles)) < 1.0) is stable
+
+
+@pytest.mark.parametrize("joint", ["hip", "knee"])
+def test_margins_at_the_default_gains(joint) -> None:
+    """The default PID (derivative on the error) has a finite gain margin, at ~1.5 kHz."""
+    sp = ServoParameters()
+    q = ControllerParameters()
+    assert q.derivative == "error"
+    m = margins(sp.inertia(joint), getattr(sp, f"{joint}_damping"), q)
+    expected = {"hip": (59.2, 11.71), "knee": (60.8, 7.48)}[joint]  # docs/controller.md
+    assert m["phase_margin_deg"] == pytest.approx(expected[0], abs=0.2)
+    assert m["gain_margin"] == pytest.approx(expected[1], abs=0.01)
+    for scale, stable in ((0.98 * m["gain_margin"], True), (1.02 * m["gain_margin"], False)):
+        scaled = replace(q, p=q.p * scale, i=q.i * scale, d=q.d * scale)
+        damping = getattr(sp, f"{joint}_damping")
+        poles = np.linalg.eigvals(linear_loop(sp.inertia(joint), damping, scaled).A)
         assert bool(np.max(np.abs(poles)) < 1.0) is stable

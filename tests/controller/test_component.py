@@ -48,10 +48,10 @@ def test_contract_variables_and_units() -> None:
             assert (v.causality, v.unit) == (Causality.OUTPUT, unit)
 
 
-def test_every_parameter_has_the_paper_default() -> None:
+def test_every_parameter_has_the_default_that_reproduces_the_paper() -> None:
     c = LaelapsController()
     expected = {"pid.p": 700.0, "pid.i": 1.0, "pid.d": 10.0, "pid.torque_limit": 50.0,
-                "trajectory.a": 0.06, "trajectory.b": 0.03, "trajectory.omega": 30.0,
+                "trajectory.a": 0.03, "trajectory.b": 0.06, "trajectory.omega": 30.0,
                 "trajectory.sense": 1.0, "kinematics.l1": 0.25, "kinematics.l2": 0.35,
                 "control.period": 1e-3, "RH.trajectory.phase": 0.0,
                 "LF.trajectory.phase": 0.0, "RF.trajectory.phase": math.pi,
@@ -116,7 +116,7 @@ def test_keyword_overrides_and_errors() -> None:
     with pytest.raises(ConfigurationError, match="'omega' must be finite"):
         LaelapsController(omega=math.nan)
     with pytest.raises(ConfigurationError, match="either parameters or convention"):
-        LaelapsController(ControllerParameters(), convention="reference")
+        LaelapsController(ControllerParameters(), convention="paper")
 
 
 def test_parameters_set_as_variables_take_effect_and_are_checked() -> None:

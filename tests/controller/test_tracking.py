@@ -1,7 +1,8 @@
 """Toe tracking: the controller driving an ideal kinematic leg (JointServo + the virtual leg's FK).
 
 The servo motors are the leg's ideal joints; the toe is the forward kinematics of their
-angles. Bounds measured at the paper's defaults are in docs/controller.md.
+angles. Bounds measured with the paper's printed ellipse and PID (``PRINTED``) are in
+docs/controller.md.
 """
 
 from __future__ import annotations
@@ -17,6 +18,9 @@ from controller.parameters import LEGS
 from controller.trajectory import toe_targets
 
 from .servo_loop import MOTORS, build_loop, joint_references
+
+PRINTED = {"convention": "paper", "derivative": "velocity"}
+"""The printed equations' ellipse (0.06 m x 0.03 m) and PID (derivative on the velocity)."""
 
 
 def trot(stop: float = 1.0, **options) -> tuple[dict[str, np.ndarray], LaelapsController]:
@@ -70,7 +74,7 @@ def velocity_lag_bound(c: LaelapsController, damping: float) -> float:
 
 
 def test_toe_tracking_error_at_the_paper_gains_is_the_velocity_lag() -> None:
-    data, c = trot()
+    data, c = trot(**PRINTED)
     e = toe_errors(data, c)
     # measured: 25.8 mm max, 19.0 mm rms (docs/controller.md)
     assert e.max() == pytest.approx(velocity_lag_bound(c, 0.05), rel=0.05)
@@ -82,7 +86,7 @@ def test_toe_tracking_error_at_the_paper_gains_is_the_velocity_lag() -> None:
 
 @pytest.mark.parametrize("omega", [15.0, 20.0])
 def test_tracking_error_scales_with_the_gait_rate(omega) -> None:
-    data, c = trot(omega=omega)
+    data, c = trot(omega=omega, **PRINTED)
     assert toe_errors(data, c).max() == pytest.approx(velocity_lag_bound(c, 0.05), rel=0.05)
 
 
@@ -90,8 +94,8 @@ def test_derivative_on_the_error_removes_the_velocity_lag() -> None:
     # the reference's ros_control PID differentiates the error: the set-point's rate
     # enters as d dr/dt and cancels the d w / p part of the lag, leaving b w / p plus
     # the inertia's and the sampling's share (measured: 6.0 mm max, 3.3 mm rms)
-    lagging, c = trot(derivative="difference")
-    on_error, _ = trot(derivative="error")
+    lagging, c = trot(convention="paper", derivative="difference")
+    on_error, _ = trot(convention="paper", derivative="error")
     e_lag, e_err = toe_errors(lagging, c), toe_errors(on_error, c)
     assert e_lag.max() == pytest.approx(velocity_lag_bound(c, 0.05), rel=0.05)
     assert e_err.max() < 0.3 * e_lag.max()

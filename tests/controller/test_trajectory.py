@@ -23,8 +23,8 @@ def cycle(sense: float = 1.0, phase: float = 0.0, n: int = 4001):
     return t, x, y
 
 
-def test_paper_defaults() -> None:
-    assert (P.a, P.b, P.omega) == (0.06, 0.03, 30.0)
+def test_defaults_are_the_reference_implementations() -> None:
+    assert (P.a, P.b, P.omega) == (0.03, 0.06, 30.0)
     assert P.sense == 1.0
 
 
@@ -95,8 +95,8 @@ def test_scalar_and_vectorised_planners_agree(t, xc, yc, phase, sense) -> None:
 
 
 def test_both_semi_axis_conventions_are_available() -> None:
-    paper = LaelapsController()
-    ref = LaelapsController(convention="reference")
+    paper = LaelapsController(convention="paper")
+    ref = LaelapsController()
     assert (paper.get("trajectory.a"), paper.get("trajectory.b")) == (0.06, 0.03)
     assert (ref.get("trajectory.a"), ref.get("trajectory.b")) == (0.03, 0.06)
     assert LaelapsController(convention="reference", a=0.04).get("trajectory.a") == 0.04
