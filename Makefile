@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 
-.PHONY: venv test demo lint bench clean
+.PHONY: venv test demo results lint bench clean
 
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -19,6 +19,9 @@ test: $(STAMP)
 
 demo: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/laelaps demo
+
+results: $(STAMP)
+	MPLBACKEND=Agg $(VENV)/bin/laelaps results --out runs/results
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

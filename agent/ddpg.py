@@ -17,7 +17,7 @@ One reading of this file shows the whole algorithm:
    - targets: ``theta' <- tau * theta + (1 - tau) * theta'`` (:func:`soft_update`).
 
 Every setting is a field of :class:`DDPGConfig`, whose defaults are the paper's and its
-reference implementation's (``reference/laelaps2-model.md``, "Reinforcement learning").
+reference implementation's (https://github.com/mastns/Laelaps2_DDPG).
 All randomness (network initialisation, noise, replay sampling) comes from the seed, so
 a run is reproducible bit for bit on one CPU thread.
 """

@@ -12,7 +12,7 @@ scenario file or a factory returning a ready :class:`cosim.Master`.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -248,6 +248,9 @@ class LaelapsEnv(gym.Env):
         Component options or parameters changed from the scenario file's,
         ``{"plant.rolling_toes": True, "controller.pid.d": 20.0}``
         (:meth:`cosim.scenario.Scenario.with_settings`; the CLI's ``--set``).
+    overlays : sequence of path or mapping, optional
+        Overlay files or tables merged over the scenario file before ``settings``
+        (:func:`cosim.scenario.read_scenario`; the CLI's ``--plant``, ``--controller``).
 
     Notes
     -----
@@ -271,17 +274,18 @@ class LaelapsEnv(gym.Env):
         config: EnvConfig | None = None,
         randomize: Callable[[Master, np.random.Generator], None] | None = None,
         settings: Mapping[str, Any] | None = None,
+        overlays: Sequence[str | Path | Mapping[str, Any]] = (),
         **overrides: Any,
     ) -> None:
         super().__init__()
         if master_factory is not None:
-            if settings:
-                raise ConfigurationError("LaelapsEnv: settings change a scenario file's "
-                                         "components; a master_factory builds its own")
+            if settings or overlays:
+                raise ConfigurationError("LaelapsEnv: settings and overlays change a scenario "
+                                         "file's components; a master_factory builds its own")
             self.master = master_factory()
         else:
             path = Path(scenario) if scenario is not None else DEFAULT_SCENARIO
-            self.master = read_scenario(path).with_settings(settings or {}).build()
+            self.master = read_scenario(path, overlays).with_settings(settings or {}).build()
             if config is None:
                 config = EnvConfig.from_task(self.master.scenario.task, path)
         self.config = replace(config or EnvConfig(), **overrides)
@@ -365,7 +369,7 @@ class LaelapsEnv(gym.Env):
 
     def apply_action(self, action: np.ndarray) -> None:
         """Set the controller's ellipse centres for ``action`` without stepping: for tools
-        that step the master themselves, sample by sample (``examples/leg_loads.py``)."""
+        that step the master themselves, sample by sample."""
         for name, value in zip(self._action_names, self.centres(action), strict=True):
             self.master.set(name, float(value))
 
@@ -509,12 +513,16 @@ class ScenarioEnvFactory:
     settings : tuple of (name, value)
         Component options or parameters changed from the file's (``LaelapsEnv``'s
         ``settings``), as pairs so that the factory stays hashable.
+    overlays : tuple of str or dict
+        Overlay files (absolute paths) or tables merged over the scenario file before
+        ``settings`` (``LaelapsEnv``'s ``overlays``).
     """
 
     scenario: str
     config: EnvConfig = field(default_factory=EnvConfig)
     settings: tuple[tuple[str, Any], ...] = ()
+    overlays: tuple[str | dict[str, Any], ...] = ()
 
     def __call__(self) -> LaelapsEnv:
         return LaelapsEnv(scenario=self.scenario, config=self.config,
-                          settings=dict(self.settings))
+                          settings=dict(self.settings), overlays=self.overlays)

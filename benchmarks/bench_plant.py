@@ -15,7 +15,7 @@ Usage::
 The ``direct-minimal-*`` cases step the minimal full plant and the controller with a bare
 loop (no master): the master's own cost on top of the components.
 
-Targets (issue 4): full <= 1.0 s/s, reduced <= 0.2 s/s, master / monolithic <= 1.10.
+Targets: full <= 1.0 s/s, reduced <= 0.2 s/s, master / monolithic <= 1.10.
 The CPU column (process time) is less disturbed by other work on a shared machine; use
 it to compare settings.
 """

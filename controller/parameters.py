@@ -1,7 +1,7 @@
 """Every constant of the Laelaps II low-level controller, defined once.
 
 Defaults are the paper's (Table I, eq. 4-8) and, where the paper gives none, the
-reference implementation's (``reference/laelaps2-model.md``). Each field is also a
+reference implementation's (https://github.com/mastns/Laelaps2_DDPG). Each field is also a
 cosim parameter variable of :class:`controller.LaelapsController`; the mapping from
 field to variable name is :data:`PARAMETER_VARIABLES`.
 """
@@ -172,7 +172,8 @@ class ControllerParameters:
                  f"derivative = {self.derivative!r}")
 
     @classmethod
-    def with_convention(cls, convention: str = "reference", **overrides: Any) -> ControllerParameters:
+    def with_convention(cls, convention: str = "reference",
+                        **overrides: Any) -> ControllerParameters:
         """Parameters with the semi-axes of ``convention`` ("paper" or "reference").
 
         ``overrides`` (field names) win over the convention's semi-axes.

@@ -12,6 +12,11 @@ line naming the file, the key and what was expected::
 
     scenarios/x.toml: simulation.step_size: got -0.001, expected a number > 0 (s)
 
+A file may start from others (``extends = "base.toml"``, or an array of such paths) and
+:func:`read_scenario` may lay overlay files over it; both merge key by key
+(:func:`compose_scenario`). A mistake in a key that one base or overlay alone wrote is
+reported with that file's name.
+
 Example
 -------
 >>> master = load_scenario("scenarios/controller_servo.toml")   # doctest: +SKIP
@@ -21,13 +26,15 @@ Example
 
 from __future__ import annotations
 
+import copy
 import fnmatch
 import importlib
 import inspect
 import math
+import os
 import re
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
@@ -42,8 +49,8 @@ if TYPE_CHECKING:  # pragma: no cover
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 
-TOP_KEYS = ("description", "connections", "simulation", "components", "connect", "inputs",
-            "record", "plots", "task")
+TOP_KEYS = ("extends", "description", "connections", "simulation", "components", "connect",
+            "inputs", "record", "plots", "task")
 SIMULATION_KEYS = ("step_size", "stop_time", "start_time", "algorithm")
 COMPONENT_KEYS = ("type", "fmu", "rate", "options", "parameters")
 CONNECT_KEYS = ("from", "to")
@@ -55,6 +62,12 @@ _DOTTED = r"[A-Za-z_]\w*(?:\.[A-Za-z_]\w*)*"
 _IMPORT_PATH = re.compile(rf"({_DOTTED}):({_DOTTED})\Z")
 _TOML_AT = re.compile(r"\s*\(at line (\d+), column (\d+)\)\s*\Z")
 _GLOB_CHARS = "*?["
+_KEY_PART = re.compile(r'([A-Za-z0-9_-]+|"(?:[^"\\]|\\.)*")((?:\[\d+\])*)(\.|\Z)')
+
+#: Where each key of a composed scenario was written: a key path (a tuple of names) ->
+#: the base or overlay file that alone wrote it, or None for the scenario file itself,
+#: a table given in Python, or a table merged from several of them.
+Sources = dict[tuple[str, ...], "Path | None"]
 
 
 class ScenarioError(ConfigurationError):
@@ -143,6 +156,7 @@ class Scenario:
     decimation: int = 1
     plots: tuple[PlotSpec, ...] = ()
     task: dict[str, Any] = field(default_factory=dict)
+    sources: Sources = field(default_factory=dict, compare=False, repr=False)
 
     # ------------------------------------------------------------------ small helpers
     @property
@@ -156,7 +170,7 @@ class Scenario:
         return round((self.stop_time - self.start_time) / self.step_size)
 
     def _fail(self, key: str | None, reason: str) -> NoReturn:
-        raise ScenarioError(self.path, key, reason)
+        raise ScenarioError(_origin(self.sources, self.path, key), key, reason)
 
     def with_stop_time(self, stop_time: float, key: str = "simulation.stop_time") -> Scenario:
         """A copy with another stop time (s), checked like the file's own."""
@@ -185,6 +199,7 @@ class Scenario:
             that is not a finite number.
         """
         comps = dict(self.components)
+        sources = dict(self.sources)
         for full, value in settings.items():
             where = f"{key} {full}"
             name, dot, var = str(full).partition(".")
@@ -203,13 +218,15 @@ class Scenario:
                 factory = _import_class(self._fail, spec.type, where)
             if _takes_keyword(factory, var):
                 comps[name] = replace(spec, options={**spec.options, var: value})
+                _overwritten(sources, ("components", name, "options", var))
                 continue
             if isinstance(value, bool) or not isinstance(value, int | float) \
                     or not math.isfinite(value):
                 self._fail(where, f"got {value!r}: {_signature(factory)} takes no option "
                            f"{var!r}, so this sets a parameter, which expects a finite number")
             comps[name] = replace(spec, parameters={**spec.parameters, var: float(value)})
-        return replace(self, components=comps)
+            _overwritten(sources, ("components", name, "parameters", var))
+        return replace(self, components=comps, sources=sources)
 
     # ------------------------------------------------------------------ building
     def build(self, record: bool = True) -> Master:
@@ -291,6 +308,7 @@ class Scenario:
             factory = _import_class(self._fail, spec.type, f"{key}.type")
             args = ()
             what = spec.type
+        self._check_options(spec, factory, what)
         try:
             comp = factory(*args, **spec.options)
         except TypeError as exc:
@@ -303,6 +321,32 @@ class Scenario:
             self._fail(f"{key}.{_source_key(spec)}",
                        f"{what} made a {type(comp).__name__}, expected a cosim.Component")
         return comp
+
+    def _check_options(self, spec: ComponentSpec, factory: Any, what: str) -> None:
+        """Name the first option ``factory`` does not take, and where it came from."""
+        try:
+            params = inspect.signature(factory).parameters.values()
+        except (TypeError, ValueError):  # pragma: no cover - builtins without signatures
+            return
+        var_keyword = [p.name for p in params if p.kind is p.VAR_KEYWORD]
+        named = getattr(factory, "keyword_options", None)
+        if var_keyword and named is None:
+            return      # takes any keyword: its constructor decides
+        also = f" (its **{var_keyword[0]}: {', '.join(sorted(named))})" if var_keyword else ""
+        key = f"components.{spec.name}"
+        for opt in spec.options:
+            if _takes_keyword(factory, opt):
+                continue
+            opt_key = f"{key}.options.{_quote(opt)}"
+            hint = ""
+            came_from = _origin(self.sources, self.path, opt_key)
+            type_from = _origin(self.sources, self.path, f"{key}.{_source_key(spec)}")
+            if came_from != type_from:
+                hint = (f" (the option is written in {came_from}, the {_source_key(spec)} "
+                        f"in {type_from}: merging keeps options that suit another type)")
+            self._fail(opt_key, f"unexpected keyword argument {opt!r}: {what} takes no such "
+                       f"option{hint}; expected the keyword arguments of "
+                       f"{_signature(factory)}{also}")
 
     def _set_parameters(self, spec: ComponentSpec, comp: Component) -> None:
         md = comp.model_description
@@ -477,24 +521,231 @@ class Scenario:
 
 
 # ---------------------------------------------------------------------- public functions
-def read_scenario(path: str | Path) -> Scenario:
+Overlay = str | os.PathLike | Mapping[str, Any]
+"""An overlay of :func:`read_scenario`: a TOML file's path, or a table given directly."""
+
+
+def read_scenario(path: str | Path, overlays: Sequence[Overlay] = ()) -> Scenario:
     """Read and check a scenario file without constructing anything.
 
     Parameters
     ----------
     path : str or Path
-        The TOML file. Relative FMU paths inside it resolve against its folder.
+        The TOML file. Relative FMU paths inside it resolve against its folder, those of
+        the files it extends against theirs.
+    overlays : sequence of path or mapping
+        Merged over the scenario in order, key by key (:func:`compose_scenario`): TOML
+        files (which may extend others), or tables such as
+        ``{"components": {"plant": {"fmu": "/abs/plant.fmu"}}}``.
+
+    Returns
+    -------
+    Scenario
+        The merged result; its ``path`` and ``name`` are those of ``path``.
 
     Raises
     ------
     ScenarioError
         For a missing or unreadable file, a TOML syntax error (with its line), an
-        unknown key, a wrong type or value, or a component class that cannot be imported
-        or is not a :class:`cosim.Component`.
+        ``extends`` cycle or missing base, an unknown key, a wrong type or value, or a
+        component class that cannot be imported or is not a :class:`cosim.Component`.
     """
     path = Path(path)
+    data, sources = _compose(path, overlays)
+    try:
+        return _Parser(path, sources).scenario(data)
+    except RecursionError:
+        raise ScenarioError(path, None, _TOO_DEEP) from None
+
+
+def compose_scenario(path: str | Path, overlays: Sequence[Overlay] = ()) -> dict[str, Any]:
+    """The TOML data of a scenario file with its bases and ``overlays`` merged in.
+
+    A file's top-level ``extends`` (a path relative to that file, or an array of such
+    paths) names the files it starts from: each is composed first (its own ``extends``
+    before it), in order, then the file is merged over them; the overlays are composed
+    the same way and merged over the result, in order. Merging goes key by key: a table
+    (inline ones such as ``options = {...}`` included) merges into the table it
+    meets, any other value (a number, string, array, an array of tables such as
+    ``[[connect]]``) replaces what was there. A component table with ``fmu`` meeting
+    one with ``type`` (or the reverse) replaces it wholly. The result has no ``extends``;
+    relative FMU paths in it are made absolute against the folder of the file that
+    wrote them (those of a table given directly start at ``path``'s folder).
+
+    Parameters
+    ----------
+    path : str or Path
+        The scenario file.
+    overlays : sequence of path or mapping
+        Files, or tables given directly, merged over the scenario in order.
+
+    Raises
+    ------
+    ScenarioError
+        One line: a file that cannot be read or parsed, a non-string ``extends``, a
+        missing base (naming the file that asked for it), a cycle (naming the chain), or
+        tables nested too deeply.
+    """
+    return _compose(Path(path), overlays)[0]
+
+
+def _compose(path: Path, overlays: Sequence[Overlay]) -> tuple[dict[str, Any], Sources]:
+    if isinstance(overlays, str | os.PathLike | Mapping):
+        overlays = (overlays,)      # one overlay, not a sequence of characters or keys
+    try:
+        data, sources = _resolve(path, (), top=True)
+        for overlay in overlays:
+            if isinstance(overlay, Mapping):
+                over: dict[str, Any] = copy.deepcopy(dict(overlay))
+                if "extends" in over:
+                    raise ScenarioError(path, "extends", "is in an overlay table given "
+                                        "directly; expected it in an overlay file")
+                _merge(data, sources, over, {}, ())
+            else:
+                over_path = Path(overlay)
+                over, over_sources = _resolve(over_path, (), top=False)
+                _merge(data, sources, over, over_sources, ())
+    except RecursionError:
+        raise ScenarioError(path, None, _TOO_DEEP) from None
+    return data, sources
+
+
+_TOO_DEEP = "tables or arrays nested too deeply; expected a scenario of a few levels"
+
+
+def _resolve(path: Path, chain: tuple[Path, ...], top: bool) -> tuple[dict[str, Any], Sources]:
+    """``path``'s data over its bases; ``chain``: the files that led here, for cycles."""
+    here = path.resolve()
     data = _load_toml(path)
-    return _Parser(path).scenario(data)
+    bases = _extends_paths(path, data.pop("extends", None))
+    out: dict[str, Any] = {}
+    sources: Sources = {}
+    for key, base in bases:
+        if base in chain or base == here:
+            names = [_short(p, chain[0] if chain else here) for p in (*chain, here, base)]
+            raise ScenarioError(path, key, f"extends form a cycle: {' -> '.join(names)}; "
+                                "expected bases that do not extend their own extenders")
+        if not base.exists():
+            raise ScenarioError(path, key, f"no such file {str(base)!r}; expected a scenario "
+                                "TOML file (relative paths start at this file's folder)")
+        base_data, base_sources = _resolve(base, (*chain, here), top=False)
+        _merge(out, sources, base_data, base_sources, ())
+    _absolute_fmus(data, here.parent)
+    _merge(out, sources, data, {} if top else _every_node(data, here), ())
+    return out, sources
+
+
+def _extends_paths(path: Path, value: Any) -> list[tuple[str, Path]]:
+    """``extends`` as (key, absolute path) pairs; a value of the wrong kind is an error."""
+    if value is None:
+        return []
+    items = [("extends", value)] if isinstance(value, str) else (
+        [(f"extends[{i}]", v) for i, v in enumerate(value)] if isinstance(value, list) else None)
+    if items is None:
+        raise ScenarioError(path, "extends", f"got {_describe(value)}, expected the path of a "
+                            "scenario file to start from, or an array of such paths")
+    folder = path.resolve().parent
+    out = []
+    for key, text in items:
+        if not isinstance(text, str) or not text.strip():
+            raise ScenarioError(path, key, f"got {_describe(text)}, expected the path of a "
+                                "scenario file (relative to this file's folder)")
+        out.append((key, (folder / Path(text).expanduser()).resolve()))
+    return out
+
+
+def _absolute_fmus(data: dict[str, Any], folder: Path) -> None:
+    """Make the relative ``fmu`` paths of ``data``'s components absolute, against ``folder``."""
+    comps = data.get("components")
+    if not isinstance(comps, dict):
+        return
+    for spec in comps.values():
+        if isinstance(spec, dict) and isinstance(spec.get("fmu"), str) and spec["fmu"].strip():
+            spec["fmu"] = str((folder / Path(spec["fmu"]).expanduser()).resolve())
+
+
+def _every_node(data: dict[str, Any], source: Path, prefix: tuple[str, ...] = ()) -> Sources:
+    """Every key path of ``data`` (tables and values) -> ``source``."""
+    out: Sources = {}
+    for key, value in data.items():
+        p = (*prefix, key)
+        out[p] = source
+        if isinstance(value, dict):
+            out.update(_every_node(value, source, p))
+    return out
+
+
+def _merge(base: dict[str, Any], base_sources: Sources, over: dict[str, Any],
+           over_sources: Sources, prefix: tuple[str, ...]) -> None:
+    """Merge ``over`` into ``base`` in place, key by key, and their sources likewise."""
+    for key, value in over.items():
+        p = (*prefix, key)
+        old = base.get(key)
+        if isinstance(old, dict) and isinstance(value, dict) and not _switches_kind(p, old, value):
+            _merge(old, base_sources, value, over_sources, p)
+            if base_sources.get(p) != over_sources.get(p):
+                base_sources[p] = None
+            continue
+        n = len(p)
+        for q in [q for q in base_sources if q[:n] == p]:
+            del base_sources[q]
+        base_sources.update((q, s) for q, s in over_sources.items() if q[:n] == p)
+        base[key] = value
+
+
+def _switches_kind(path: tuple[str, ...], old: dict[str, Any], new: dict[str, Any]) -> bool:
+    """Whether a component table goes from ``type`` to ``fmu`` or back (then it replaces)."""
+    return (len(path) == 2 and path[0] == "components"
+            and (("fmu" in new and "type" in old) or ("type" in new and "fmu" in old)))
+
+
+def _overwritten(sources: Sources, path: tuple[str, ...]) -> None:
+    """Record that the key ``path`` was set outside the files: it and its tables are mixed."""
+    n = len(path)
+    for q in [q for q in sources if q[:n] == path]:
+        del sources[q]
+    for i in range(1, n):
+        if path[:i] in sources:
+            sources[path[:i]] = None
+
+
+def _key_path(key: str | None) -> tuple[str, ...]:
+    """``'components.plant.options."a b"'`` -> ``("components", "plant", "options", "a b")``;
+    stops at an array index (arrays replace as a whole) or at what is not a key."""
+    parts: list[str] = []
+    pos = 0
+    while key and pos < len(key):
+        m = _KEY_PART.match(key, pos)
+        if m is None:
+            break
+        part = m.group(1)
+        if part.startswith('"'):
+            try:
+                part = tomllib.loads(f"k = {part}")["k"]
+            except tomllib.TOMLDecodeError:
+                break
+        parts.append(part)
+        if m.group(2) or not m.group(3):
+            break
+        pos = m.end()
+    return tuple(parts)
+
+
+def _origin(sources: Sources, default: Path, key: str | None) -> Path:
+    """The file that wrote ``key`` (or its closest table) alone, else ``default``."""
+    parts = _key_path(key)
+    for i in range(len(parts), 0, -1):
+        if parts[:i] in sources:
+            return sources[parts[:i]] or default
+    return default
+
+
+def _short(path: Path, start: Path) -> str:
+    """``path`` relative to ``start``'s folder, for a chain of files in a message."""
+    try:
+        return os.path.relpath(path, start.parent)
+    except ValueError:  # pragma: no cover - another drive on Windows
+        return str(path)
 
 
 def load_scenario(path: str | Path) -> Master:
@@ -529,6 +780,8 @@ def _load_toml(path: Path) -> dict[str, Any]:
                             ) from None
     try:
         return tomllib.loads(text)
+    except RecursionError:
+        raise ScenarioError(path, None, _TOO_DEEP) from None
     except tomllib.TOMLDecodeError as exc:
         msg = str(exc)
         m = _TOML_AT.search(msg)
@@ -543,12 +796,13 @@ def _load_toml(path: Path) -> dict[str, Any]:
 class _Parser:
     """Checks the parsed TOML document, key by key; every failure is one ScenarioError."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, sources: Sources | None = None) -> None:
         self.path = path
         self.folder = path.resolve().parent
+        self.sources: Sources = sources or {}
 
     def fail(self, key: str | None, reason: str) -> NoReturn:
-        raise ScenarioError(self.path, key, reason)
+        raise ScenarioError(_origin(self.sources, self.path, key), key, reason)
 
     # -------------------------------------------------------------- typed values
     def table(self, value: Any, key: str, allowed: tuple[str, ...] | None,
@@ -668,7 +922,7 @@ class _Parser:
                                 sub_tables=("randomize_parameters",))
         return Scenario(self.path.resolve(), step, stop, start, algorithm, description,
                         components, connect, connections, inputs, record, decimation, plots,
-                        task)
+                        task, self.sources)
 
     def component(self, name: str, spec: Any) -> ComponentSpec:
         key = f"components.{_quote(name)}"

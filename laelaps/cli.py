@@ -30,6 +30,8 @@ ROOT = Path(__file__).resolve().parent.parent  # the repository / package root
 DEMO_SCENARIO = "scenarios/ramp_up_10_open_loop.toml"
 DEMO_FALLBACK = "scenarios/controller_servo.toml"  # while DEMO_SCENARIO does not exist
 DEFAULT_OUT = "runs"
+PRESETS = {"plant": "scenarios/plants", "controller": "scenarios/controllers"}
+"""Where ``--plant NAME`` and ``--controller NAME`` find ``NAME.toml``, under ROOT."""
 
 
 class CliError(Exception):
@@ -87,6 +89,77 @@ def add_settings_option(parser: argparse.ArgumentParser) -> None:
                         help="change one option (a constructor keyword) or parameter of a "
                              "scenario component, repeatable: e.g. plant.rolling_toes=true, "
                              "controller.pid.d=20")
+    add_preset_options(parser)
+
+
+def add_preset_options(parser: argparse.ArgumentParser) -> None:
+    """``--plant`` and ``--controller``: swap a scenario's plant or controller."""
+    plants = ", ".join(preset_names("plant")) or "none"
+    controllers = ", ".join(preset_names("controller")) or "none"
+    parser.add_argument("--plant", metavar="NAME|FILE.toml|FILE.fmu", default=None,
+                        help=f"swap the scenario's plant: a preset of scenarios/plants ({plants}), "
+                             "an overlay file merged key by key (the task's terrain options "
+                             "stay), or an FMU that replaces the plant component wholly")
+    parser.add_argument("--controller", metavar="NAME|FILE.toml", default=None,
+                        help="change the scenario's controller: a preset of "
+                             f"scenarios/controllers ({controllers}) or an overlay file, "
+                             "merged key by key")
+
+
+def preset_names(kind: str, root: Path = ROOT) -> list[str]:
+    """The preset names of ``kind`` (``"plant"`` or ``"controller"``), sorted."""
+    return sorted(p.stem for p in (root / PRESETS[kind]).glob("*.toml"))
+
+
+def preset_overlay(kind: str, name: str, root: Path = ROOT) -> str | dict[str, Any]:
+    """The overlay that ``--plant NAME`` or ``--controller NAME`` stands for.
+
+    Parameters
+    ----------
+    kind : {"plant", "controller"}
+        The component the overlay changes (its name in the scenario).
+    name : str
+        A preset name (``root/scenarios/plants/NAME.toml``), an overlay file
+        ``FILE.toml`` or an FMU ``FILE.fmu``.
+    root : Path
+        The project folder holding the presets.
+
+    Returns
+    -------
+    str or dict
+        The absolute path of the overlay file, or for an FMU the table
+        ``{"components": {kind: {"fmu": absolute path}}}``, which replaces the component
+        wholly (its connections stay those of the scenario).
+
+    Raises
+    ------
+    CliError
+        For an unknown preset name (listing the known ones) or a missing file.
+    """
+    option = f"--{kind}"
+    text = name.strip()
+    suffix = Path(text).suffix.lower()
+    if suffix in (".toml", ".fmu") or "/" in text or "\\" in text:
+        path = Path(text).expanduser()
+        if not path.is_file():
+            raise CliError(f"{option} {name}: no such file; expected a preset name or an "
+                           "existing .toml overlay or .fmu file")
+        if suffix == ".fmu":
+            return {"components": {kind: {"fmu": str(path.resolve())}}}
+        return str(path.resolve())
+    names = preset_names(kind, root)
+    if text not in names:
+        raise CliError(f"{option} {name}: no such preset; expected one of: "
+                       f"{', '.join(names) or '(none)'} (files in {root / PRESETS[kind]}), "
+                       "or a FILE.toml or FILE.fmu")
+    return str((root / PRESETS[kind] / f"{text}.toml").resolve())
+
+
+def overlays_of(args: argparse.Namespace) -> tuple[str | dict[str, Any], ...]:
+    """The overlays of ``--plant`` and ``--controller`` (in that order), for
+    :func:`cosim.scenario.read_scenario`."""
+    return tuple(preset_overlay(kind, value) for kind in ("plant", "controller")
+                 if (value := getattr(args, kind, None)) is not None)
 
 
 def settings_of(args: argparse.Namespace) -> dict[str, Any]:
@@ -137,37 +210,43 @@ def demo_scenario(root: Path = ROOT) -> Path:
 def run_command(args: argparse.Namespace) -> int:
     """``laelaps run SCENARIO``: run a scenario file and write its result folder."""
     return run_scenario(Path(args.scenario), Path(args.out), args.stop_time,
-                        progress=not args.no_progress, settings=settings_of(args))
+                        progress=not args.no_progress, settings=settings_of(args),
+                        overlays=overlays_of(args))
 
 
-DEMO_POLICY = "policies/ramp_up_10_reference.pt"
-DEMO_TASK = "scenarios/ramp_up_10_minimal_reference.toml"
-DEMO_TIME_LIMIT = 60.0  # s of simulated time for the demo episode
+DEMO_POLICY = "policies/ramp_up_10.pt"
+DEMO_TASK = "scenarios/ramp_up_10.toml"
+DEMO_TIME_LIMIT = 30.0  # s of simulated time for the demo episode
 
 
 def demo_command(args: argparse.Namespace) -> int:
     """``laelaps demo``: the shipped up-ramp policy climbing, else the open-loop trot.
 
-    With DEMO_POLICY shipped (the paper's up-ramp task trained on the reference
-    implementation's controller), one evaluation episode of it on the 10 deg up-ramp task
-    DEMO_TASK (and its figures); ``--open-loop`` (or no policy) runs DEMO_SCENARIO.
+    With DEMO_POLICY shipped, one evaluation episode of it on its 10 deg up-ramp task
+    DEMO_TASK, on the reduced Exudyn plant (``--plant minimal`` for the faster
+    minimal-coordinate plant), and its figures; ``--open-loop`` (or no policy) runs
+    DEMO_SCENARIO.
     """
     policy = ROOT / DEMO_POLICY
     if policy.is_file() and not args.open_loop and args.stop_time is None:
         from .figures import episode_figures
         from .training import run_evaluation
 
-        print(f"demo: the shipped policy {DEMO_POLICY} on {DEMO_TASK} (one episode, up to "
-              f"{DEMO_TIME_LIMIT:g} s simulated; --open-loop runs the open-loop trot instead)",
-              flush=True)
+        plant = args.plant or "exudyn"
+        print(f"demo: the shipped policy {DEMO_POLICY} on {DEMO_TASK}, {plant} plant (one "
+              f"episode, up to {DEMO_TIME_LIMIT:g} s simulated; --plant minimal is faster, "
+              f"--open-loop runs the open-loop trot)", flush=True)
         folder, report = run_evaluation(str(policy), ROOT / DEMO_TASK, episodes=1,
                                         time_limit=DEMO_TIME_LIMIT, start_jitter=0.0,
-                                        out=Path(args.out))
-        episode_figures({"learned policy": folder}, folder)
+                                        out=Path(args.out),
+                                        overlays=(preset_overlay("plant", plant),))
+        pictures = episode_figures({"learned policy": folder}, folder)
         ep = report["episode"][0]
-        print(f"  reached the goal: {ep['success']} ({ep['reason']}), distance "
-              f"{ep['distance']:.3f} m, drift {ep['drift']:.3f} m, max |yaw| "
-              f"{ep['max_yaw']:.3f} rad, max |torque| {ep['max_torque']:.1f} N.m")
+        print(f"  reached the ramp's end: {ep['success']} ({ep['reason']}) at "
+              f"{ep['sim_time']:.1f} s, distance {ep['distance']:.3f} m, drift "
+              f"{ep['drift']:+.3f} m, max |yaw| {ep['max_yaw']:.3f} rad, max |torque| "
+              f"{ep['max_torque']:.1f} N.m")
+        print(f"  pictures: {', '.join(p.name for p in pictures)} in the folder below")
         print(folder.resolve())
         return 0
     return run_scenario(demo_scenario(), Path(args.out), args.stop_time,
@@ -178,10 +257,14 @@ def _add_demo_arguments(parser: argparse.ArgumentParser) -> None:
     add_run_options(parser)
     parser.add_argument("--open-loop", action="store_true",
                         help=f"run {DEMO_SCENARIO} even when a trained policy is shipped")
+    parser.add_argument("--plant", metavar="NAME", default=None,
+                        help="plant preset for the policy's episode (default exudyn; "
+                             "minimal: the faster minimal-coordinate plant)")
 
 
 def run_scenario(path: Path, out: Path, stop_time: float | None = None,
-                 progress: bool = True, settings: dict[str, Any] | None = None) -> int:
+                 progress: bool = True, settings: dict[str, Any] | None = None,
+                 overlays: Sequence[Any] = ()) -> int:
     """Load, run and save one scenario; print a short summary, then the result folder.
 
     Parameters
@@ -198,6 +281,10 @@ def run_scenario(path: Path, out: Path, stop_time: float | None = None,
         Component options or parameters changed from the file's (``--set``; see
         :meth:`cosim.scenario.Scenario.with_settings`); the result folder's scenario
         copy holds them.
+    overlays : sequence, optional
+        Overlay files or tables merged over the scenario before ``settings``
+        (``--plant``, ``--controller``; :func:`cosim.scenario.read_scenario`); the
+        result folder's scenario copy is the merged one.
 
     Returns
     -------
@@ -211,7 +298,7 @@ def run_scenario(path: Path, out: Path, stop_time: float | None = None,
     from .progress import Progress
     from .results import RunOutcome, make_run_folder, write_results
 
-    scenario = read_scenario(path).with_settings(settings or {})
+    scenario = read_scenario(path, overlays).with_settings(settings or {})
     if stop_time is not None:
         scenario = scenario.with_stop_time(stop_time, key="--stop-time")
     if out.exists() and not out.is_dir():
@@ -256,6 +343,11 @@ def _print_summary(name: str, summary: dict) -> None:
     print(f"  distance {fmt('distance', 'm')}, drift {fmt('drift', 'm')}, max |roll| "
           f"{fmt('max_roll', 'rad')}, |pitch| {fmt('max_pitch', 'rad')}, |yaw| "
           f"{fmt('max_yaw', 'rad')}, max |torque| {fmt('max_torque', 'N.m')}")
+    if summary.get("rigs"):
+        from .rig_summary import format_rigs
+
+        for line in format_rigs(summary["rigs"]):
+            print(line)
 
 
 register("run", "run a scenario file and write its result folder", _add_run_arguments,
@@ -264,6 +356,7 @@ register("demo", f"the shipped policy climbing the 10 deg ramp (else {DEMO_SCENA
          _add_demo_arguments, "laelaps.cli:demo_command")
 
 from . import figures as _figures  # noqa: E402,F401  (registers figures)
+from . import reproduce as _reproduce  # noqa: E402,F401  (registers results)
 from . import selection as _selection  # noqa: E402,F401  (registers select)
 from . import training as _training  # noqa: E402,F401  (registers train and evaluate)
 

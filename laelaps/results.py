@@ -6,7 +6,8 @@ A run writes ``runs/<scenario>-<YYYYmmdd-HHMMSS>[-n]/`` holding
   globs expanded); reading it back builds the same system;
 * ``signals.npz`` and ``signals.csv``: every recorded signal and ``time``;
 * one PNG per ``[[plots]]`` entry, or ``recorded-signals.png`` when there is none;
-* ``summary.json``: the figures a person looks for first (see :func:`summarize`).
+* ``summary.json``: the figures a person looks for first (see :func:`summarize`); a
+  run with a leg rig adds ``rigs`` and ``rig-*.png`` (see :mod:`laelaps.rig_summary`).
 
 Every file is written atomically: to a temporary file in the same folder, then
 renamed over its name with :func:`os.replace`.
@@ -264,18 +265,24 @@ def write_results(
                                         angle)
     summary.update(scenario=str(scenario.path), status=outcome.status, error=outcome.error,
                    robot_images=_draw_robots(folder, master, arrays))
+    from .rig_summary import summarize_rigs
+
+    rigs = summarize_rigs(folder, master, arrays)
+    if rigs:
+        summary["rigs"] = rigs
     write_atomic(folder / "summary.json", json.dumps(summary, indent=2, allow_nan=False) + "\n")
     return summary
 
 
 def _draw_robots(folder: Path, master: Master, arrays: Mapping[str, np.ndarray]) -> list[str]:
-    """A picture of every robot plant (a component with ``skeleton()``) in its final pose.
+    """A picture of every robot plant (a component with ``skeleton()`` and a ``trunk``
+    body, as :func:`plant.render.draw_robot` needs) in its final pose.
 
     Returns the file names written. The body path is drawn when it was recorded.
     """
     written = []
     for name, comp in master.components.items():
-        if not callable(getattr(comp, "skeleton", None)):
+        if not callable(getattr(comp, "skeleton", None)) or not hasattr(comp, "trunk"):
             continue
         from plant.render import draw_robot
 

@@ -49,7 +49,15 @@ from typing import Any
 
 from cosim.files import write_atomic
 
-from .cli import ALL, CliError, add_settings_option, episodes_arg, register, settings_of
+from .cli import (
+    ALL,
+    CliError,
+    add_settings_option,
+    episodes_arg,
+    overlays_of,
+    register,
+    settings_of,
+)
 from .rates import homogeneity, wilson_interval
 
 SNAPSHOT_PATTERN = re.compile(r"actor_step_(\d+)\.pt$")
@@ -171,7 +179,7 @@ def _cached(folder: Path, settings: dict[str, Any]) -> dict[str, Any] | None:
     if isinstance(report.get("task"), dict):
         defaults = json.loads(json.dumps(asdict(EnvConfig())))
         report = {**report, "task": {**defaults, **report["task"]}}
-    report = {"settings": {}, **report}    # made before --set existed: the file as written
+    report = {"settings": {}, "overlays": [], **report}  # made before --set, --plant existed
     same = all(report.get(k) == v for k, v in settings.items())
     return report if same else None
 
@@ -239,7 +247,7 @@ def select_command(args: argparse.Namespace) -> int:
         raise CliError(f"{run} holds no kept actors (actor_step_*.pt) from step "
                        f"{args.from_step} on: train with --keep-actors")
     scenario, env_fn = scenario_env(Path(args.scenario), args.time_limit, args.start_jitter,
-                                    settings_of(args))
+                                    settings_of(args), overlays_of(args))
     if every or every_confirm:
         check_all_starts(env_fn.config, "--episodes all" if every else "--confirm-episodes all")
     count = start_count(scenario, args.start_jitter)
@@ -258,7 +266,8 @@ def select_command(args: argparse.Namespace) -> int:
     for _, path in actors:
         check_policy_fits(str(path), env_fn.config)
     settings = {"scenario": str(Path(args.scenario).resolve()),
-                "settings": json.loads(json.dumps(dict(env_fn.settings))), "seeds": seeds,
+                "settings": json.loads(json.dumps(dict(env_fn.settings))),
+                "overlays": json.loads(json.dumps(list(env_fn.overlays))), "seeds": seeds,
                 "time_limit": env_fn.config.time_limit, "start_jitter": args.start_jitter}
     settings["starts"] = list(range(count)) if every else None   # None: seeded draws
     # the task as run (agent period, observation, weights, ...): an edited [task] table

@@ -13,7 +13,7 @@ import argparse
 import json
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -22,7 +22,16 @@ import numpy as np
 
 from cosim.files import write_atomic
 
-from .cli import ALL, CliError, add_settings_option, episodes_arg, register, settings_of
+from .cli import (
+    ALL,
+    ROOT,
+    CliError,
+    add_settings_option,
+    episodes_arg,
+    overlays_of,
+    register,
+    settings_of,
+)
 from .rates import wilson_interval
 
 TRAIN_OUT = "runs"
@@ -30,21 +39,26 @@ TRAIN_OUT = "runs"
 
 def scenario_env(path: Path, time_limit: float | None,
                  start_jitter: float | None = None,
-                 settings: dict[str, Any] | None = None) -> tuple[Any, Any]:
+                 settings: dict[str, Any] | None = None,
+                 overlays: Sequence[Any] = ()) -> tuple[Any, Any]:
     """The scenario of ``path`` and a picklable factory of its task's env.
 
     The task's settings are the scenario's ``[task]`` table over :class:`EnvConfig`'s
     defaults; the ramp angle is read from the plant's options; ``time_limit`` (s) and
     ``start_jitter`` (s) override the task's when given (None: keep them). ``settings``
     (``--set``) change components' options or parameters, in the returned scenario and in
-    every env the factory builds.
+    every env the factory builds; ``overlays`` (``--plant``, ``--controller``: files or
+    tables, :func:`cosim.scenario.read_scenario`) are merged over the file before them,
+    there too.
     """
     from agent.env import EnvConfig, ScenarioEnvFactory
     from cosim.scenario import read_scenario
 
     from .results import ramp_angle_rad
 
-    scenario = read_scenario(path).with_settings(settings or {})
+    overlays = tuple(dict(o) if isinstance(o, Mapping) else str(Path(o).resolve())
+                     for o in overlays)   # absolute: the workers' folder may differ
+    scenario = read_scenario(path, overlays).with_settings(settings or {})
     cfg = EnvConfig.from_task(scenario.task, path)
     angle = ramp_angle_rad(scenario, cfg.plant)
     cfg = replace(cfg, ramp_angle_deg=0.0 if angle is None else math.degrees(angle))
@@ -53,7 +67,7 @@ def scenario_env(path: Path, time_limit: float | None,
     if start_jitter is not None:
         cfg = replace(cfg, start_jitter=start_jitter)
     return scenario, ScenarioEnvFactory(str(path.resolve()), cfg,
-                                        tuple(sorted((settings or {}).items())))
+                                        tuple(sorted((settings or {}).items())), overlays)
 
 
 # ---------------------------------------------------------------------- train
@@ -133,7 +147,8 @@ def train_command(args: argparse.Namespace) -> int:
             raise CliError(f"--init-checkpoint: no checkpoint file or run folder with one at "
                            f"{source}")
     given_settings = settings_of(args)
-    scenario, env_fn = scenario_env(path, args.time_limit, args.start_jitter, given_settings)
+    scenario, env_fn = scenario_env(path, args.time_limit, args.start_jitter, given_settings,
+                                    overlays_of(args))
     out = Path(args.out) if args.out else Path(TRAIN_OUT) / f"train-{scenario.name}"
     _check_run_settings(out, given_settings, args.resume)
     base = TrainConfig()
@@ -222,7 +237,9 @@ def result_best(result: Any) -> str:
 def _add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("policy", metavar="POLICY",
                         help="trained actor (.pt), or 'baseline' for fixed ellipse centres")
-    parser.add_argument("scenario", metavar="SCENARIO", help="scenario file of the task (TOML)")
+    parser.add_argument("scenario", metavar="SCENARIO", nargs="?", default=None,
+                        help="scenario file of the task (TOML; default: the task named in "
+                             "the policy's card)")
     parser.add_argument("--episodes", type=episodes_arg, default=10, metavar="N|all",
                         help="episodes (default 10); 'all': one from each start the start "
                              "jitter can draw (211 at 0.21 s), the task's every episode, "
@@ -261,9 +278,11 @@ def check_all_starts(config: Any, option: str = "--episodes all") -> None:
 
 def evaluate_command(args: argparse.Namespace) -> int:
     """Evaluate a policy on seeded episodes; write evaluation.json; print the folder last."""
-    folder, report = run_evaluation(args.policy, Path(args.scenario), args.episodes, args.seed,
+    scenario = Path(args.scenario) if args.scenario else task_scenario(args.policy)
+    folder, report = run_evaluation(args.policy, scenario, args.episodes, args.seed,
                                     args.time_limit, args.start_jitter, Path(args.out),
-                                    workers=args.workers, settings=settings_of(args))
+                                    workers=args.workers, settings=settings_of(args),
+                                    overlays=overlays_of(args))
     low, high = report["success_interval"]
     if report.get("all_starts"):
         spread = f"exact: all {report['episodes']} starts"
@@ -271,7 +290,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
         spread = f"95% interval {low:.0%}-{high:.0%}"
         if report.get("distinct_starts") not in (None, report["episodes"]):
             spread += f"; {report['distinct_starts']} distinct starts"
-    print(f"{report['policy_label']} on {Path(args.scenario).stem}: success "
+    print(f"{report['policy_label']} on {scenario.stem}: success "
           f"{report['success_rate']:.0%} ({report['successes']}/{report['episodes']}, "
           f"{spread}), mean distance {report['mean_distance']:.3f} m")
     print(folder.resolve())
@@ -281,13 +300,15 @@ def evaluate_command(args: argparse.Namespace) -> int:
 def run_evaluation(policy_name: str, scenario_path: Path, episodes: int | str, seed: int = 0,
                    time_limit: float | None = None, start_jitter: float = 0.21,
                    out: Path = Path("runs"), workers: int = 1,
-                   settings: dict[str, Any] | None = None) -> tuple[Path, dict[str, Any]]:
+                   settings: dict[str, Any] | None = None,
+                   overlays: Sequence[Any] = ()) -> tuple[Path, dict[str, Any]]:
     """Evaluate ``policy_name`` (a .pt file or ``"baseline"``); return (folder, report).
 
     The folder (``out/evaluate-<scenario>-<time>``) receives ``evaluation.json`` and each
     episode's signals. With ``workers`` > 1 the seeds are shared out over that many
     spawned processes, each with its own environment; an episode depends on its seed
-    alone, so the report equals the serial one (but for the wall times).
+    alone, so the report equals the serial one (but for the wall times). ``settings``
+    and ``overlays`` change the scenario as in :func:`scenario_env`.
 
     ``episodes="all"`` runs one episode from each start the jitter can draw (seed
     ``seed + k`` from start k): the start is all that tells the task's episodes apart,
@@ -298,7 +319,7 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int | str, s
 
     everyone = episodes == ALL
     check_evaluation_options(1 if everyone else episodes, start_jitter, workers)
-    scenario, env_fn = scenario_env(scenario_path, time_limit, start_jitter, settings)
+    scenario, env_fn = scenario_env(scenario_path, time_limit, start_jitter, settings, overlays)
     if everyone:
         check_all_starts(env_fn.config)
         episodes = start_count(scenario, start_jitter)
@@ -321,7 +342,8 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int | str, s
         report = summarize(sorted((e for p in parts for e in p["episode"]),
                                   key=lambda e: e["seed"]))
     report.update(policy=label, policy_label=label, scenario=str(scenario_path.resolve()),
-                  settings=dict(env_fn.settings), time_limit=env_fn.config.time_limit,
+                  settings=dict(env_fn.settings), overlays=list(env_fn.overlays),
+                  time_limit=env_fn.config.time_limit,
                   start_jitter=start_jitter, all_starts=everyone)
     write_atomic(folder / "evaluation.json", json.dumps(report, indent=2) + "\n")
     return folder, report
@@ -349,22 +371,45 @@ def evaluate_seeds(env_fn: Any, policy_name: str, seeds: list[int], folder: Path
         env.close()
 
 
-def check_policy_fits(policy_name: str, config: Any) -> tuple[Any, str]:
-    """Load a policy (or the baseline) and refuse it unless it fits the task's observation.
+def task_scenario(policy_name: str) -> Path:
+    """The scenario of a policy's own task, from the card stored in the policy file."""
+    if policy_name == "baseline":
+        raise CliError("the baseline has no task of its own: give a SCENARIO")
+    from agent.cards import card_of
+    from agent.checkpoint import load_policy
 
-    Returns (policy, label). A policy file records what it observes (``observation`` in
-    its metadata, since the observation became configurable); older files are checked
-    by their observation length only, and the baseline observes nothing.
+    card = card_of(load_policy(policy_name).metadata, policy_name)
+    if card is None:
+        raise CliError(f"policy {policy_name} has no card naming its task: give a SCENARIO")
+    path = ROOT / "scenarios" / f"{card.task}.toml"
+    if not path.is_file():
+        raise CliError(f"policy {policy_name}: its task {card.task!r} is not a scenario of "
+                       f"this project (expected {path})")
+    return path
+
+
+def check_policy_fits(policy_name: str, config: Any) -> tuple[Any, str]:
+    """Load a policy (or the baseline) and refuse it unless it fits the task.
+
+    Returns (policy, label). A policy fits a task that observes what it observes, in
+    order, and acts at its agent period (both recorded in the policy file; a file that
+    records neither is checked by its observation length only). The baseline observes
+    nothing and fits every task.
     """
+    from agent.cards import CardError, check_fits
+
     policy, label = _policy(policy_name)
     if policy_name == "baseline":
         return policy, label
     want = tuple(config.observe)
-    have = policy.metadata.get("observation")
-    if policy.obs_dim != len(want) or (have is not None and tuple(have) != want):
-        what = ", ".join(have) if have is not None else f"{policy.obs_dim} values"
-        raise CliError(f"policy {policy_name} observes {what}; this task observes "
-                       f"{', '.join(want)} (set [task] observe in the scenario to match)")
+    if policy.obs_dim != len(want):
+        raise CliError(f"policy {policy_name} observes {policy.obs_dim} values; this task "
+                       f"observes {', '.join(want)} (set [task] observe in the scenario to "
+                       f"match)")
+    try:
+        check_fits(policy.metadata, want, config.agent_period, policy_name)
+    except CardError as exc:
+        raise CliError(str(exc)) from None
     return policy, label
 
 

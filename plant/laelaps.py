@@ -1,9 +1,10 @@
 """Laelaps II robot parameters, once, as frozen dataclasses.
 
-Every number comes from ``shared/reference/laelaps2-model.md`` (read from the authors'
-Gazebo model) or the paper's Table I; where the plant uses a different default for
-numerical reasons (spring damping, contact damping, friction regularisation), the
-dataclass says so and the value is a constructor option of the plant.
+Every number comes from the paper's Table I or the authors' Gazebo model in the public
+reference implementation (https://github.com/mastns/Laelaps2_DDPG); where the plant uses
+a different default for numerical reasons (spring damping, contact damping, friction
+regularisation), the dataclass says so and the value is a constructor option of the
+plant.
 
 Frames
 ------
@@ -317,7 +318,7 @@ class LaelapsParameters:
 
         The reference model is not symmetric (its hips, and one leg's link data on all four
         legs); this variant is, so a plant and its mirror image must move alike
-        (tests/plant/test_symmetry.py, examples/mirror_check.py ``--symmetric-data``).
+        (tests/plant/test_symmetry.py).
         """
         g = self.leg
         leg = replace(g, femur=g.femur.planar(), tibia=g.tibia.planar(), foot=g.foot.planar(),

@@ -184,7 +184,7 @@ class MinimalPlant(Component):
     """Laelaps II in minimal coordinates: the reduced or the full mechanism, no Exudyn.
 
     The same inputs, outputs and options as :class:`plant.LaelapsPlant` (names and units
-    in ``shared/DESIGN.md``), so that a scenario swaps one for the other by its ``type``.
+    in docs/plant.md), so that a scenario swaps one for the other by its ``type``.
     With ``reduced=True`` ``<leg>.spring.extension`` and ``<leg>.ankle.angle`` stay 0:
     the foot is fused.
 
@@ -211,7 +211,8 @@ class MinimalPlant(Component):
         Friction acts on the slip of the toe sphere's contact point, which includes the
         spin of the body that carries the toe, as in the Exudyn plants' sphere-triangle
         contact (a toe that does not slip then rolls). Default False: the slip of the
-        toe's centre (a point foot), which every result up to the thirteenth session used.
+        toe's centre (a point foot). The plant preset ``scenarios/plants/minimal.toml``
+        sets it True, as the shipped policies were trained.
     spring_damping, spring_preload, stop_stiffness : float
         The tendon (full mechanism): damping N.s/m (default 100), preload N (default 0),
         stiffness of its stops N/m (default 2e5); as :class:`plant.LaelapsPlant`.

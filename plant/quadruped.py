@@ -593,7 +593,7 @@ class LaelapsPlant(ExudynLegged):
 
     A co-simulation component: inputs are the eight motor torques, outputs the motor
     angles and speeds, toe positions and forces, spring extensions and the body's pose
-    and velocities (names and units in ``shared/DESIGN.md``).
+    and velocities (names and units in docs/plant.md).
 
     Parameters
     ----------

@@ -291,20 +291,20 @@ def test_derivative_sources_give_their_difference_equations(derivative) -> None:
 
 
 def test_constructor_only_fields_are_options_a_setting_can_name() -> None:
-    # --set controller.derivative=error: a ControllerParameters field that **overrides
+    # --set controller.derivative=velocity: a ControllerParameters field that **overrides
     # takes, not a variable
     from pathlib import Path
 
     from cosim.scenario import read_scenario
 
-    path = Path(__file__).parents[2] / "scenarios" / "ramp_up_10_minimal.toml"
-    scenario = read_scenario(path).with_settings({"controller.derivative": "error",
+    path = Path(__file__).parents[2] / "scenarios" / "ramp_up_10.toml"
+    scenario = read_scenario(path).with_settings({"controller.derivative": "velocity",
                                                   "controller.pid.d": 20.0})
     spec = scenario.components["controller"]
-    assert spec.options["derivative"] == "error" and spec.parameters["pid.d"] == 20.0
+    assert spec.options["derivative"] == "velocity" and spec.parameters["pid.d"] == 20.0
     master = scenario.build(record=False)
     master.initialize()
     controller = master.components["controller"]
-    assert controller.parameters.derivative == "error" and controller.parameters.d == 20.0
+    assert controller.parameters.derivative == "velocity" and controller.parameters.d == 20.0
     with pytest.raises(ConfigurationError, match="derivative must be one of"):
         read_scenario(path).with_settings({"controller.derivative": "bogus"}).build()

@@ -16,6 +16,7 @@ from cosim import Component, ConfigurationError, Master, real
 from cosim.scenario import (
     ScenarioError,
     _quote,
+    compose_scenario,
     load_scenario,
     parse_setting,
     read_scenario,
@@ -605,8 +606,8 @@ def test_property_a_value_of_the_wrong_type_is_named(tmp_path_factory, leaf, val
 
 
 _ALLOWED = {
-    (): {"description", "connections", "simulation", "components", "connect", "inputs",
-         "record", "plots"},
+    (): {"extends", "description", "connections", "simulation", "components", "connect",
+         "inputs", "record", "plots"},
     ("simulation",): {"step_size", "stop_time", "start_time", "algorithm"},
     ("components", "lag"): {"type", "fmu", "rate", "options", "parameters"},
     ("connect", "0"): {"from", "to"},
@@ -763,3 +764,175 @@ variables = ["lag.*"]
     text = path.read_text().replace('variables = ["lag.y", "lag.z"]', 'variables = ["lag.steps"]')
     path.write_text(text)
     expect_error(path, "record.variables[0]", "lag.steps is an Integer; expected a Real")
+
+
+# ---------------------------------------------------------------------- extends and overlays
+def test_extends_merges_tables_key_by_key_and_replaces_values_and_arrays(tmp_path):
+    (tmp_path / "base").mkdir()
+    write(tmp_path / "base", BASE + """
+[[plots]]
+title = "both"
+variables = ["lag.y", "source.u"]
+
+[task]
+angles = [1, 2]
+randomize_parameters = { "lag.tau" = [0.1, 0.2] }
+""", "base.toml")
+    path = write(tmp_path, f"""
+extends = "base/base.toml"
+description = "top"
+
+[simulation]
+stop_time = 2.0
+
+[components.lag]
+options = {{ gain = 3.0 }}
+parameters = {{ gain = 3.0 }}
+
+[components.extra]
+type = "{HERE}:Source"
+
+[[plots]]
+title = "lag"
+variables = ["lag.y"]
+
+[task]
+angles = [3]
+""")
+    data = compose_scenario(path)
+    assert "extends" not in data and data["description"] == "top"
+    assert data["simulation"] == {"step_size": 0.01, "stop_time": 2.0}
+    # inline tables merge into the base's, new components join the base's
+    assert data["components"]["lag"]["options"] == {"tau": 0.25, "gain": 3.0}
+    assert data["components"]["source"]["parameters"] == {"level": 2.0}
+    assert list(data["components"]) == ["source", "lag", "extra"]
+    # arrays and arrays of tables replace; [[connect]] not given stays the base's
+    assert data["plots"] == [{"title": "lag", "variables": ["lag.y"]}]
+    assert data["connect"] == [{"from": "source", "to": "lag"}]
+    assert data["task"] == {"angles": [3], "randomize_parameters": {"lag.tau": [0.1, 0.2]}}
+    sc = read_scenario(path)
+    assert sc.path == path.resolve() and sc.name == "s" and sc.stop_time == 2.0
+    assert sc.components["lag"].options == {"tau": 0.25, "gain": 3.0}
+    assert "extends" not in sc.resolved()
+
+
+def test_a_list_of_bases_applies_in_order_each_with_its_own_extends(tmp_path):
+    write(tmp_path, BASE, "root.toml")
+    write(tmp_path, 'extends = "root.toml"\n[components.lag]\noptions = { tau = 0.5 }\n',
+          "slow.toml")
+    write(tmp_path, '[components.lag]\noptions = { tau = 0.75, gain = 2.0 }\n'
+          '[simulation]\nstop_time = 3.0\n', "slower.toml")
+    path = write(tmp_path, 'extends = ["slow.toml", "slower.toml"]\n'
+                 '[components.lag.options]\ngain = 4.0\n')
+    sc = read_scenario(path)
+    assert sc.components["lag"].options == {"tau": 0.75, "gain": 4.0}
+    assert (sc.step_size, sc.stop_time) == (0.01, 3.0)
+    assert read_scenario(write(tmp_path, 'extends = ["slower.toml", "slow.toml"]\n', "b.toml")
+                         ).components["lag"].options == {"tau": 0.5, "gain": 2.0}
+
+
+def test_a_cycle_of_extends_is_one_line_naming_the_chain(tmp_path):
+    write(tmp_path, 'extends = "b.toml"\n', "a.toml")
+    write(tmp_path, 'extends = ["c.toml", "a.toml"]\n', "b.toml")
+    write(tmp_path, BASE, "c.toml")
+    with pytest.raises(ScenarioError) as info:
+        read_scenario(tmp_path / "a.toml")
+    assert str(info.value) == (f"{tmp_path / 'b.toml'}: extends[1]: extends form a cycle: "
+                               "a.toml -> b.toml -> a.toml; expected bases that do not extend "
+                               "their own extenders")
+    with pytest.raises(ScenarioError, match=r"a\.toml: extends: extends form a cycle: "
+                       r"b\.toml -> a\.toml -> b\.toml;"):
+        read_scenario(tmp_path / "b.toml")
+    expect_error(write(tmp_path, 'extends = "self.toml"\n', "self.toml"),
+                 "self.toml -> self.toml")
+    # two bases sharing one base is not a cycle
+    write(tmp_path, 'extends = "c.toml"\n', "d.toml")
+    write(tmp_path, 'extends = "c.toml"\n', "e.toml")
+    read_scenario(write(tmp_path, 'extends = ["d.toml", "e.toml"]\n', "f.toml"))
+
+
+def test_a_missing_or_bad_base_is_one_line_naming_who_asked(tmp_path):
+    path = write(tmp_path, 'extends = "bases/none.toml"\n')
+    err = expect_error(path, "extends: no such file", str(tmp_path / "bases" / "none.toml"))
+    assert err.path == str(path)
+    expect_error(write(tmp_path, "extends = 3\n"), "extends: got an integer 3, expected the "
+                 "path of a scenario file")
+    expect_error(write(tmp_path, 'extends = ["", 1]\n'), "extends[0]: got a string ''")
+    # a base's own mistakes name the base
+    write(tmp_path, BASE.replace("stop_time = 1.0", "stop_time = 1.0 s"), "broken.toml")
+    with pytest.raises(ScenarioError, match=r"broken\.toml: line \d+: TOML syntax error"):
+        read_scenario(write(tmp_path, 'extends = "broken.toml"\n'))
+
+
+def test_a_key_one_base_wrote_is_reported_in_that_base(tmp_path):
+    (tmp_path / "lib").mkdir()
+    base = write(tmp_path / "lib", BASE.replace("tau = 0.25", "tau = 0.25, taus = 1.0"),
+                 "base.toml")
+    path = write(tmp_path, 'extends = "lib/base.toml"\n[simulation]\nstop_time = 2.0\n')
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert info.value.path == str(base) and info.value.key == "components.lag.options.taus"
+    assert "unexpected keyword argument 'taus'" in str(info.value)
+    # a key the file itself writes names the file
+    path.write_text('extends = "lib/base.toml"\n[simulation]\nstop_time = -2.0\n')
+    err = expect_error(path, "simulation.stop_time")
+    assert err.path == str(path)
+    # an option of another class's: both files are named
+    path.write_text(f'extends = "lib/base.toml"\n[components.lag]\ntype = "{HERE}:Source"\n')
+    base.write_text(BASE)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert info.value.path == str(base) and info.value.key == "components.lag.options.tau"
+    assert f"the type in {path.resolve()}" in str(info.value)
+
+
+def test_fmu_paths_of_a_base_resolve_against_its_folder_and_an_fmu_replaces_a_type(tmp_path):
+    (tmp_path / "lib" / "models").mkdir(parents=True)
+    write(tmp_path / "lib", BASE + '[components.plant]\nfmu = "models/p.fmu"\n', "base.toml")
+    data = compose_scenario(write(tmp_path, 'extends = "lib/base.toml"\n'))
+    assert data["components"]["plant"] == {"fmu": str(tmp_path / "lib" / "models" / "p.fmu")}
+    data = compose_scenario(tmp_path / "s.toml",
+                            [{"components": {"lag": {"fmu": "/abs/lag.fmu"}}}])
+    assert data["components"]["lag"] == {"fmu": "/abs/lag.fmu"}
+    assert data["connect"] == [{"from": "source", "to": "lag"}]
+
+
+def test_overlays_merge_in_order_over_the_resolved_scenario(tmp_path):
+    path = write(tmp_path, BASE)
+    write(tmp_path, "[components.lag]\noptions = { gain = 2.0 }\n", "base_overlay.toml")
+    one = write(tmp_path, 'extends = "base_overlay.toml"\n'
+                '[components.lag]\noptions = { tau = 0.5 }\n', "one.toml")
+    two = write(tmp_path, "[components.lag.options]\ntau = 0.125\n", "two.toml")
+    sc = read_scenario(path, [one, two])
+    assert sc.components["lag"].options == {"tau": 0.125, "gain": 2.0}
+    assert sc.path == path.resolve()
+    assert read_scenario(path, [two, one]).components["lag"].options == {"tau": 0.5,
+                                                                          "gain": 2.0}
+    # the resolved form is the merged one: it rebuilds without the overlay files
+    master = sc.build()
+    resolved = sc.resolved(master)
+    again = read_scenario(write(tmp_path, dump_toml(resolved), "again.toml"))
+    assert again.components["lag"].options == {"tau": 0.125, "gain": 2.0}
+    assert read_scenario(path).components["lag"].options == {"tau": 0.25}
+    with pytest.raises(ScenarioError, match="none.toml: no such file"):
+        read_scenario(path, [tmp_path / "none.toml"])
+    with pytest.raises(ScenarioError, match="extends: is in an overlay table given directly"):
+        read_scenario(path, [{"extends": "one.toml"}])
+
+
+def test_settings_after_overlays_name_the_scenario_not_the_overlay(tmp_path):
+    path = write(tmp_path, BASE)
+    over = write(tmp_path, "[components.lag]\nparameters = { gain = 2.0 }\n", "over.toml")
+    sc = read_scenario(path, [over]).with_settings({"lag.nope": 1.0})
+    with pytest.raises(ScenarioError) as info:
+        sc.build()
+    assert info.value.path == str(path.resolve()), info.value
+
+
+@pytest.mark.parametrize("text", ["x = " + "[" * 5000 + "]" * 5000,
+                                  "x = " + "{a = " * 5000 + "1" + "}" * 5000])
+def test_a_file_nested_too_deeply_is_one_line(tmp_path, text):
+    expect_error(write(tmp_path, text), "nested too deeply")
+    path = write(tmp_path, BASE)
+    with pytest.raises(ScenarioError, match="nested too deeply"):
+        read_scenario(path, [write(tmp_path, text, "deep.toml")])

@@ -1,9 +1,8 @@
 """Steps the Exudyn plant once failed on, made good by the solver's last retries.
 
-Two lateral up-ramp actors (the shipped ramp_up_10_lateral_reference.pt, and the sixteenth
-session's step-7000 drift-weight actor kept in docs/results), from reported seeds: their
-first action moves every ellipse centre at once, and with the derivative on the error the
-motors kick. The reduced plant's 0.5 ms step, its quarter and Exudyn's own halving down to
+Two trained lateral up-ramp actors (tests/data/actor_up_10_lateral*.pt), from given seeds:
+their first action moves every ellipse centre at once, and with the derivative on the error
+the motors kick. The reduced plant's 0.5 ms step, its quarter and Exudyn's own halving down to
 1/64 of it then failed ("discontinuous iteration was not successful") 11 and 18 ms into
 the episode. A sixteenth of the step completes the first; the second needs Exudyn's
 halving to go further, to 1/1024 (plant/engine.py, IncrementalSolver.advance).
@@ -23,12 +22,12 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.parametrize("policy, settings, seed, start_steps, needed", [
-    ("policies/ramp_up_10_lateral_reference.pt", {"controller.pid.d": 20}, 9, 88, 3),
-    ("docs/results/actor_up_10_lateral_drift5_step007000.pt", {}, 4, 153, 5),
-], ids=["sixteenth-step", "deeper-halving"])
+    ("tests/data/actor_up_10_lateral.pt", {"controller.pid.d": 20}, 9, 88, 3),
+    ("tests/data/actor_up_10_lateral_drift5.pt", {}, 4, 153, 5),
+], ids=["sixteenth-of-the-step", "deeper-halving"])
 def test_the_first_agent_step_completes_on_a_retry(policy, settings, seed, start_steps,
                                                    needed):
-    env = LaelapsEnv(ROOT / "scenarios" / "ramp_up_10_lateral_reference.toml",
+    env = LaelapsEnv(ROOT / "scenarios" / "ramp_up_10.toml",
                      settings=settings)
     actor = load_policy(ROOT / policy)
     obs, info = env.reset(seed=seed)

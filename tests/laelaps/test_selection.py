@@ -13,7 +13,7 @@ from laelaps.cli import main
 from laelaps.selection import rank_key, score
 
 ROOT = Path(__file__).resolve().parents[2]
-TASK = str(ROOT / "scenarios" / "ramp_up_10_minimal.toml")
+TASK = [str(ROOT / "scenarios" / "ramp_up_10.toml"), "--plant", "minimal"]
 
 
 def _kept_run(tmp_path: Path, seed: int, steps: tuple[int, ...]) -> Path:
@@ -22,7 +22,7 @@ def _kept_run(tmp_path: Path, seed: int, steps: tuple[int, ...]) -> Path:
     run.mkdir()
     torch.manual_seed(seed)
     for step in steps:
-        export_policy(Actor(6, 8, (8, 8)), run / f"actor_step_{step:06d}.pt", {"step": step})
+        export_policy(Actor(8, 8, (8, 8)), run / f"actor_step_{step:06d}.pt", {"step": step})
     return run
 
 
@@ -46,7 +46,7 @@ def test_score_counts_successes_within_the_drift_limit():
 
 def test_select_ranks_kept_actors_and_reuses_their_evaluations(tmp_path, capsys):
     run = _kept_run(tmp_path, 0, (500, 1000))
-    args = ["select", str(run), TASK, "--episodes", "1", "--time-limit", "0.5"]
+    args = ["select", str(run), *TASK, "--episodes", "1", "--time-limit", "0.5"]
     assert main(args) == 0
     table = json.loads((run / "selection.json").read_text())
     assert sorted(r["step"] for r in table["ranking"]) == [500, 1000]
@@ -82,7 +82,7 @@ def test_select_ranks_kept_actors_and_reuses_their_evaluations(tmp_path, capsys)
 
 def test_select_reuses_only_evaluations_made_with_the_same_set(tmp_path, capsys):
     run = _kept_run(tmp_path, 1, (500,))
-    args = ["select", str(run), TASK, "--episodes", "1", "--time-limit", "0.5"]
+    args = ["select", str(run), *TASK, "--episodes", "1", "--time-limit", "0.5"]
     assert main(args) == 0
     done = run / "selection" / "actor_step_000500" / "evaluation.json"
     report = json.loads(done.read_text())
@@ -101,15 +101,15 @@ def test_select_reuses_only_evaluations_made_with_the_same_set(tmp_path, capsys)
 
 
 def test_select_refuses_a_run_without_kept_actors(tmp_path, capsys):
-    assert main(["select", str(tmp_path), TASK]) == 2
+    assert main(["select", str(tmp_path), *TASK]) == 2
     assert "no kept actors" in capsys.readouterr().err
-    assert main(["select", str(tmp_path / "nope"), TASK]) == 2
+    assert main(["select", str(tmp_path / "nope"), *TASK]) == 2
     assert "no training run folder" in capsys.readouterr().err
 
 
 def test_confirm_ranks_the_leaders_again_on_fresh_seeds_alone(tmp_path, capsys):
     run = _kept_run(tmp_path, 1, (500, 1000, 1500))
-    args = ["select", str(run), TASK, "--episodes", "1", "--time-limit", "0.3",
+    args = ["select", str(run), *TASK, "--episodes", "1", "--time-limit", "0.3",
             "--confirm", "2", "--confirm-episodes", "2", "--rank-by", "end"]
     assert main(args) == 0
     table = json.loads((run / "selection.json").read_text())
@@ -131,20 +131,20 @@ def test_confirm_ranks_the_leaders_again_on_fresh_seeds_alone(tmp_path, capsys):
 def test_confirm_refuses_seeds_that_overlap_the_ranking(tmp_path, capsys):
     run = tmp_path / "run"
     run.mkdir()
-    export_policy(Actor(6, 8, (8, 8)), run / "actor_step_000500.pt", {"step": 500})
-    assert main(["select", str(run), TASK, "--confirm", "1", "--confirm-seed", "105"]) == 2
+    export_policy(Actor(8, 8, (8, 8)), run / "actor_step_000500.pt", {"step": 500})
+    assert main(["select", str(run), *TASK, "--confirm", "1", "--confirm-seed", "105"]) == 2
     err = capsys.readouterr().err
     assert "overlap the ranking's 100-109" in err and len(err.strip().splitlines()) == 1
-    assert main(["select", str(run), TASK, "--confirm", "-1"]) == 2
+    assert main(["select", str(run), *TASK, "--confirm", "-1"]) == 2
     assert "--confirm must be >= 0" in capsys.readouterr().err
-    assert main(["select", str(run), TASK, "--confirm", "1", "--confirm-episodes", "0"]) == 2
+    assert main(["select", str(run), *TASK, "--confirm", "1", "--confirm-episodes", "0"]) == 2
     assert "--confirm-episodes must be >= 1, got 0" in capsys.readouterr().err
 
 
 def test_confirm_on_every_start_gives_exact_rates(tmp_path, capsys):
     run = _kept_run(tmp_path, 2, (500, 1000))
     # 0.002 s of jitter at 1 ms: three starts; six seeded episodes repeat some of them
-    args = ["select", str(run), TASK, "--episodes", "6", "--time-limit", "0.3",
+    args = ["select", str(run), *TASK, "--episodes", "6", "--time-limit", "0.3",
             "--start-jitter", "0.002", "--confirm", "2"]
     assert main(args + ["--confirm-episodes", "4"]) == 0
     seeded = json.loads((run / "selection.json").read_text())["confirmation"]
@@ -161,14 +161,14 @@ def test_confirm_on_every_start_gives_exact_rates(tmp_path, capsys):
         low, high = row["success_interval"]
         assert low == high == row["successes"] / 3       # the rate itself, no interval
     assert "all 3 starts each (exact rates)" in capsys.readouterr().out
-    assert main(["select", str(run), TASK, "--episodes", "all", "--confirm", "1"]) == 2
+    assert main(["select", str(run), *TASK, "--episodes", "all", "--confirm", "1"]) == 2
     assert "--confirm after --episodes all" in capsys.readouterr().err
     assert main(args + ["--confirm-episodes", "all", "--confirm-seed", "50"]) == 2
     assert "no seeds to choose" in capsys.readouterr().err
     # an exact first stage finds the exact evaluations the second stage made
     exact_file = run / "selection" / "exact" / "actor_step_000500" / "evaluation.json"
     before = exact_file.stat().st_mtime_ns
-    assert main(["select", str(run), TASK, "--episodes", "all", "--time-limit", "0.3",
+    assert main(["select", str(run), *TASK, "--episodes", "all", "--time-limit", "0.3",
                  "--start-jitter", "0.002"]) == 0
     assert exact_file.stat().st_mtime_ns == before
     table = json.loads((run / "selection.json").read_text())

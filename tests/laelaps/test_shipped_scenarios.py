@@ -1,29 +1,26 @@
-"""Every scenario shipped in scenarios/ loads, initialises and takes a step."""
+"""The shipped scenarios: few, each a base or a short overlay, each loads and steps."""
 
 from __future__ import annotations
 
-from dataclasses import replace
+import math
 from pathlib import Path
 
 import pytest
 
-from agent.env import EnvConfig
 from controller import LaelapsController
 from cosim import load_scenario
 from cosim.scenario import read_scenario
+from plant import LaelapsPlant
+from plant.minimal import MinimalPlant
 
-SCENARIOS = sorted((Path(__file__).resolve().parents[2] / "scenarios").glob("*.toml"))
-
-
-def read_variant_and_base(path, suffix, base_suffix):
-    """A variant scenario file and its base: the file whose name ends in ``base_suffix``
-    where the variant's ends in ``suffix``."""
-    base = path.with_name(path.stem.removesuffix(suffix) + base_suffix + ".toml")
-    return read_scenario(path), read_scenario(base)
+ROOT = Path(__file__).resolve().parents[2]
+SCENARIOS = sorted((ROOT / "scenarios").glob("*.toml"))
+PRESETS = sorted((ROOT / "scenarios").glob("*/*.toml"))
+TASKS = {"ramp_up_10": 10.0, "ramp_down_10": -10.0, "ramp_up_15": 15.0, "ramp_down_15": -15.0}
 
 
-def test_there_are_shipped_scenarios():
-    assert len(SCENARIOS) >= 10
+def test_the_scenarios_folder_is_small():
+    assert 8 <= len(SCENARIOS) + len(PRESETS) <= 20
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
@@ -34,109 +31,45 @@ def test_shipped_scenario_initialises_and_steps(path):
     assert master.time == pytest.approx(master.step_size)
 
 
-DAMPED = sorted(p for p in SCENARIOS if p.stem.endswith("_d20"))
+@pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
+def test_every_scenario_is_used_by_the_docs_or_a_policy_card(path):
+    text = "".join(p.read_text() for p in [ROOT / "README.md", *(ROOT / "docs").glob("*.md"),
+                                           *(ROOT / "policies").glob("*.toml")])
+    assert path.name in text or f'task = "{path.stem}"' in text
 
 
-def test_there_are_damped_variants():
-    assert len(DAMPED) >= 10
+@pytest.mark.parametrize("task, angle", TASKS.items())
+def test_the_slope_tasks_differ_from_the_up_ramp_task_in_the_angle_only(task, angle):
+    base = read_scenario(ROOT / "scenarios" / "ramp_up_10.toml").resolved()
+    other = read_scenario(ROOT / "scenarios" / f"{task}.toml").resolved()
+    assert other["components"]["plant"]["options"]["ramp_angle_deg"] == angle
+    for data in (base, other):
+        data.pop("description")
+        data["components"]["plant"]["options"].pop("ramp_angle_deg")
+    assert other == base
 
 
-@pytest.mark.parametrize("path", DAMPED, ids=[p.stem for p in DAMPED])
-def test_damped_variant_differs_from_its_base_in_the_pid_d_gain_only(path):
-    variant, base = read_variant_and_base(path, "_d20", "")
-    assert variant.components["controller"].parameters == {"pid.d": 20.0}
-    same = replace(variant, path=base.path, description=base.description,
-                   components=base.components)
-    assert same == base
-    for name, spec in variant.components.items():
-        if name != "controller":
-            assert spec == base.components[name]
-    # the variable sets the gain the PID uses
-    master = variant.build(record=False)
-    controller = master.components["controller"]
+@pytest.mark.parametrize("preset, kind, reduced", [("minimal", MinimalPlant, True),
+                                                   ("exudyn", LaelapsPlant, True),
+                                                   ("exudyn-full", LaelapsPlant, False)])
+@pytest.mark.parametrize("task", ["ramp_up_15", "ramp_down_10"])
+def test_a_plant_preset_swaps_the_plant_and_keeps_the_task(task, preset, kind, reduced):
+    scenario = read_scenario(ROOT / "scenarios" / f"{task}.toml",
+                             [ROOT / "scenarios" / "plants" / f"{preset}.toml"])
+    master = scenario.build(record=False)
+    plant = master.components["plant"]
+    assert type(plant) is kind and plant.reduced is reduced
+    assert max(abs(a) for a in plant.terrain._angles) == pytest.approx(
+        math.radians(abs(TASKS[task])))
+    assert scenario.task == read_scenario(ROOT / "scenarios" / f"{task}.toml").task
+
+
+def test_the_printed_controller_preset_is_the_papers_equations():
+    scenario = read_scenario(ROOT / "scenarios" / "ramp_up_10.toml",
+                             [ROOT / "scenarios" / "controllers" / "printed.toml"])
+    controller = scenario.build(record=False).components["controller"]
     assert isinstance(controller, LaelapsController)
-    master.initialize(0.0)
-    assert controller.parameters.d == 20.0
-
-
-LATERAL_REFERENCE = sorted(p for p in SCENARIOS if p.stem.endswith("_lateral_reference"))
-LATERAL_TASK = {"observe": ["roll", "pitch", "yaw", "wx", "wy", "wz", "y", "vy"],
-                "agent_period": 1.0, "time_limit": 60.0, "start_jitter": 0.21}
-
-
-def test_there_are_lateral_reference_variants():
-    assert len(LATERAL_REFERENCE) == 6
-
-
-@pytest.mark.parametrize("path", LATERAL_REFERENCE, ids=[p.stem for p in LATERAL_REFERENCE])
-def test_lateral_reference_variant_differs_from_its_base_in_the_task_only(path):
-    # scenarios/*_lateral_reference.toml: the *_reference.toml task observing y and vy
-    variant, base = read_variant_and_base(path, "_lateral_reference", "_reference")
-    assert variant.task == LATERAL_TASK
-    assert base.task == {}
-    assert_differs_only_in(variant, base, "task")
-
-
-def assert_differs_only_in(variant, base, *fields):
-    """The variant equals its base once its ``fields`` (names of the scenario record's
-    fields), path and description are set to the base's."""
-    restored = {name: getattr(base, name) for name in fields}
-    assert replace(variant, path=base.path, description=base.description, **restored) == base
-
-
-DRIFT5 = sorted(p for p in SCENARIOS if p.stem.endswith("_lateral_drift5_reference"))
-
-
-def test_there_are_drift_weight_variants():
-    assert len(DRIFT5) == 2
-
-
-@pytest.mark.parametrize("path", DRIFT5, ids=[p.stem for p in DRIFT5])
-def test_drift_weight_variant_differs_from_its_base_in_the_drift_weight_only(path):
-    # scenarios/*_lateral_drift5_reference.toml: the lateral reference task, w_d 5
-    variant, base = read_variant_and_base(path, "_lateral_drift5_reference",
-                                          "_lateral_reference")
-    assert variant.task == {**base.task, "w_drift": 5.0}
-    assert_differs_only_in(variant, base, "task")
-    # the task the environment builds takes the weight
-    assert EnvConfig.from_task(variant.task, path).w_drift == 5.0
-    assert EnvConfig.from_task(base.task, path).w_drift == 2.0
-
-
-KNEE42 = sorted(p for p in SCENARIOS if p.stem.endswith("_knee42_reference"))
-
-
-def test_there_are_derated_knee_variants():
-    assert len(KNEE42) == 2
-
-
-@pytest.mark.parametrize("path", KNEE42, ids=[p.stem for p in KNEE42])
-def test_derated_knee_variant_differs_from_its_base_in_the_knee_limit_only(path):
-    # scenarios/*_knee42_reference.toml: the reference task on knees derated to 42 N.m
-    variant, base = read_variant_and_base(path, "_knee42_reference", "_reference")
-    plant, base_plant = variant.components["plant"], base.components["plant"]
-    assert plant.options == {**base_plant.options, "knee_torque_limit": 42.0}
-    assert replace(plant, options=base_plant.options) == base_plant
-    assert_differs_only_in(variant, base, "components")
-    # the plant saturates its knees there, its hips at Table I's 50 N.m
-    model = variant.build(record=False).components["plant"]
-    assert model.params.actuator.knee_torque_limit == 42.0
-    assert model.params.actuator.hip_torque_limit == 50.0
-
-
-PERIOD05 = sorted(p for p in SCENARIOS if p.stem.endswith("_period05"))
-
-
-def test_there_are_half_second_variants():
-    assert len(PERIOD05) >= 3
-
-
-@pytest.mark.parametrize("path", PERIOD05, ids=[p.stem for p in PERIOD05])
-def test_half_second_variant_differs_from_its_base_in_the_agent_period_only(path):
-    variant, base = read_variant_and_base(path, "_period05", "")
-    assert variant.task["agent_period"] == 0.5 and base.task["agent_period"] == 1.0
-    same = replace(variant, path=base.path, description=base.description,
-                   task={**variant.task, "agent_period": 1.0})
-    assert same == base
-    config = EnvConfig.from_task(variant.task, path)
-    assert config.agent_period == 0.5
+    q = controller.parameters
+    assert (q.a, q.b, q.derivative) == (0.06, 0.03, "velocity")
+    default = LaelapsController().parameters
+    assert (default.a, default.b, default.derivative) == (0.03, 0.06, "error")

@@ -15,9 +15,11 @@ import pytest
 from laelaps.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
-TASK = str(ROOT / "scenarios" / "ramp_up_10_minimal.toml")
+TASK = [str(ROOT / "scenarios" / "ramp_up_10.toml"), "--plant", "minimal"]
 """The up-ramp task on the fast minimal-coordinate plant (the Exudyn one is tested in
 tests/agent)."""
+SMALL_ACTOR = str(ROOT / "tests" / "data" / "actor_small_8obs.pt")
+"""An untrained actor that observes what the shipped tasks observe."""
 
 
 def last_line(capsys) -> Path:
@@ -25,7 +27,7 @@ def last_line(capsys) -> Path:
 
 
 def test_evaluate_baseline_writes_evaluation_json(tmp_path, capsys):
-    code = main(["evaluate", "baseline", TASK, "--episodes", "1", "--time-limit", "1",
+    code = main(["evaluate", "baseline", *TASK, "--episodes", "1", "--time-limit", "1",
                  "--out", str(tmp_path)])
     assert code == 0
     report = json.loads((last_line(capsys) / "evaluation.json").read_text())
@@ -40,7 +42,7 @@ def test_evaluate_baseline_writes_evaluation_json(tmp_path, capsys):
 
 
 def test_figures_from_an_evaluation_and_a_training_log(tmp_path, capsys):
-    assert main(["evaluate", "baseline", TASK, "--episodes", "1", "--time-limit", "1",
+    assert main(["evaluate", "baseline", *TASK, "--episodes", "1", "--time-limit", "1",
                  "--out", str(tmp_path)]) == 0
     evaluation = last_line(capsys)
     assert (evaluation / "episode-0.npz").is_file()
@@ -59,11 +61,11 @@ def test_figures_from_an_evaluation_and_a_training_log(tmp_path, capsys):
 
 def test_train_then_evaluate_the_exported_actor(tmp_path, capsys):
     out = tmp_path / "train"
-    code = main(["train", TASK, "--steps", "2", "--eval-interval", "2", "--serial",
+    code = main(["train", *TASK, "--steps", "2", "--eval-interval", "2", "--serial",
                  "--time-limit", "1", "--out", str(out)])
     assert code == 0 and last_line(capsys) == out.resolve()
     assert (out / "checkpoint.pt").is_file() and (out / "actor_latest.pt").is_file()
-    code = main(["evaluate", str(out / "actor_latest.pt"), TASK, "--episodes", "1",
+    code = main(["evaluate", str(out / "actor_latest.pt"), *TASK, "--episodes", "1",
                  "--time-limit", "1", "--out", str(tmp_path)])
     assert code == 0
     report = json.loads((last_line(capsys) / "evaluation.json").read_text())
@@ -73,7 +75,7 @@ def test_train_then_evaluate_the_exported_actor(tmp_path, capsys):
 def test_bad_policy_file_is_one_line_error(tmp_path, capsys):
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a policy")
-    assert main(["evaluate", str(bad), TASK, "--episodes", "1"]) == 2
+    assert main(["evaluate", str(bad), *TASK, "--episodes", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("laelaps: error:") and "bad.pt" in err[0]
 
@@ -91,11 +93,12 @@ def test_demo_runs_the_shipped_policy_when_there_is_one(tmp_path, capsys, monkey
     (root / "policies").mkdir(parents=True)
     (root / "scenarios").mkdir()
     shutil.copy(ROOT / cli.DEMO_TASK, root / cli.DEMO_TASK)
+    shutil.copytree(ROOT / "scenarios" / "plants", root / "scenarios" / "plants")
     torch.manual_seed(0)
-    export_policy(Actor(6, 8, (16, 16)), root / cli.DEMO_POLICY)
+    export_policy(Actor(8, 8, (16, 16)), root / cli.DEMO_POLICY)
     monkeypatch.setattr(cli, "ROOT", root)
     monkeypatch.setattr(cli, "DEMO_TIME_LIMIT", 1.0)
-    assert main(["demo", "--out", str(tmp_path / "out")]) == 0
+    assert main(["demo", "--plant", "minimal", "--out", str(tmp_path / "out")]) == 0
     out = capsys.readouterr().out
     folder = Path(out.strip().splitlines()[-1])
     assert "the shipped policy" in out and (folder / "evaluation.json").is_file()
@@ -104,14 +107,14 @@ def test_demo_runs_the_shipped_policy_when_there_is_one(tmp_path, capsys, monkey
 
 def test_train_refines_the_shipped_policy(tmp_path, capsys):
     out = tmp_path / "refine"
-    code = main(["train", TASK, "--steps", "1", "--eval-interval", "1", "--serial",
+    code = main(["train", *TASK, "--steps", "1", "--eval-interval", "1", "--serial",
                  "--time-limit", "1", "--init-policy", str(ROOT / "policies" / "ramp_up_10.pt"),
                  "--actor-delay", "5", "--noise-sigma", "0.05", "--out", str(out)])
     assert code == 0
     config = json.loads((out / "config.json").read_text())
     assert config["init_policy"].endswith("ramp_up_10.pt")
     assert config["ddpg"]["actor_delay"] == 5 and config["ddpg"]["ou_sigma"] == 0.05
-    resume = ["train", TASK, "--steps", "2", "--eval-interval", "1", "--serial", "--time-limit",
+    resume = ["train", *TASK, "--steps", "2", "--eval-interval", "1", "--serial", "--time-limit",
               "1", "--init-policy", str(ROOT / "policies" / "ramp_up_10.pt"), "--actor-delay",
               "5", "--out", str(out), "--resume", "--keep-actors"]
     assert main(resume) == 0                    # keeps its own noise when none is given
@@ -128,7 +131,7 @@ def test_train_refines_the_shipped_policy(tmp_path, capsys):
 
 def test_train_takes_replay_and_update_settings_and_keeps_them_on_resume(tmp_path, capsys):
     out = tmp_path / "utd"
-    first = ["train", TASK, "--steps", "1", "--eval-interval", "1", "--serial", "--time-limit",
+    first = ["train", *TASK, "--steps", "1", "--eval-interval", "1", "--serial", "--time-limit",
              "1", "--buffer-size", "500", "--batch-size", "64", "--updates-per-step", "3",
              "--seed", "4", "--actor-delay", "2", "--out", str(out)]
     assert main(first) == 0
@@ -136,7 +139,7 @@ def test_train_takes_replay_and_update_settings_and_keeps_them_on_resume(tmp_pat
     ddpg = json.loads((out / "config.json").read_text())["ddpg"]
     names = ("buffer_size", "batch_size", "updates_per_step", "seed", "actor_delay")
     assert tuple(ddpg[n] for n in names) == own
-    resume = ["train", TASK, "--steps", "2", "--serial", "--time-limit", "1", "--out", str(out),
+    resume = ["train", *TASK, "--steps", "2", "--serial", "--time-limit", "1", "--out", str(out),
               "--resume"]
     assert main(resume) == 0                    # not given again: the run's own settings
     config = json.loads((out / "config.json").read_text())
@@ -158,7 +161,7 @@ def test_train_takes_replay_and_update_settings_and_keeps_them_on_resume(tmp_pat
     (["--init-checkpoint", "no/such"], "--init-checkpoint: no checkpoint file or run folder"),
 ])
 def test_bad_refine_options_are_one_line_errors(tmp_path, capsys, args, match):
-    assert main(["train", TASK, "--out", str(tmp_path / "x"), *args]) == 2
+    assert main(["train", *TASK, "--out", str(tmp_path / "x"), *args]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and match in err[0]
 
@@ -166,7 +169,7 @@ def test_bad_refine_options_are_one_line_errors(tmp_path, capsys, args, match):
 def test_evaluate_in_two_processes_gives_the_serial_report(tmp_path, capsys):
     reports = {}
     for workers in ("1", "2"):
-        assert main(["evaluate", "baseline", TASK, "--episodes", "2", "--time-limit", "1",
+        assert main(["evaluate", "baseline", *TASK, "--episodes", "2", "--time-limit", "1",
                      "--workers", workers, "--out", str(tmp_path / workers)]) == 0
         folder = last_line(capsys)
         assert sorted(p.name for p in folder.glob("episode-*.npz")) == ["episode-0.npz",
@@ -175,15 +178,23 @@ def test_evaluate_in_two_processes_gives_the_serial_report(tmp_path, capsys):
         for e in reports[workers]["episode"]:
             e.pop("wall_time")
     assert reports["1"] == reports["2"]
-    assert main(["evaluate", "baseline", TASK, "--workers", "0"]) == 2
+    assert main(["evaluate", "baseline", *TASK, "--workers", "0"]) == 2
+
+
+def overlay(tmp_path: Path, text: str, name: str = "task.toml") -> str:
+    """A scenario that extends the up-ramp task with ``text`` (TOML)."""
+    path = tmp_path / name
+    path.write_text(f'extends = "{ROOT / "scenarios" / "ramp_up_10.toml"}"\n{text}')
+    return str(path)
 
 
 def test_set_changes_a_component_in_every_worker_as_the_scenario_file_would(tmp_path, capsys):
-    """``--set controller.pid.d=20`` on the task equals its ``_d20`` copy (which differs in
-    that gain only, tests/laelaps/test_shipped_scenarios.py), with two workers too."""
-    damped = str(ROOT / "scenarios" / "ramp_up_10_minimal_d20.toml")
-    runs = {"file": [damped], "set": [TASK, "--set", "controller.pid.d=20", "--workers", "2"],
-            "plain": [TASK]}
+    """``--set controller.pid.d=20`` on the task equals a file that extends it with that
+    gain, with two workers too."""
+    damped = overlay(tmp_path, '[components.controller]\nparameters = { "pid.d" = 20.0 }\n')
+    runs = {"file": [damped, "--plant", "minimal"],
+            "set": [*TASK, "--set", "controller.pid.d=20", "--workers", "2"],
+            "plain": [*TASK]}
     reports = {}
     for name, args in runs.items():
         assert main(["evaluate", "baseline", *args, "--episodes", "2", "--time-limit", "1",
@@ -197,26 +208,27 @@ def test_set_changes_a_component_in_every_worker_as_the_scenario_file_would(tmp_
 
     assert outcome(reports["set"]) == outcome(reports["file"])
     assert outcome(reports["set"]) != outcome(reports["plain"])
-    assert main(["evaluate", "baseline", TASK, "--set", "controller.pid.d=20", "--set",
+    assert main(["evaluate", "baseline", *TASK, "--set", "controller.pid.d=20", "--set",
                  "controller.pid.d=30", "--out", str(tmp_path)]) == 2
     assert "given twice" in capsys.readouterr().err
 
 
 def test_a_randomised_task_records_its_draws_and_refuses_the_every_start_rate(tmp_path,
                                                                              capsys):
-    task = str(ROOT / "scenarios" / "ramp_up_10_minimal_lateral_kneerand_reference.toml")
-    assert main(["evaluate", "baseline", task, "--episodes", "2", "--time-limit", "0.3",
-                 "--out", str(tmp_path)]) == 0
+    task = overlay(tmp_path, '[task.randomize_parameters]\n'
+                             '"plant.knee_torque_limit" = [42.0, 50.0]\n')
+    assert main(["evaluate", "baseline", task, "--plant", "minimal", "--episodes", "2",
+                 "--time-limit", "0.3", "--out", str(tmp_path)]) == 0
     report = json.loads((last_line(capsys) / "evaluation.json").read_text())
     limits = [e["randomized"]["plant.knee_torque_limit"] for e in report["episode"]]
     assert len(set(limits)) == 2 and all(42.0 <= v <= 50.0 for v in limits)
-    assert main(["evaluate", "baseline", task, "--episodes", "all"]) == 2
+    assert main(["evaluate", "baseline", task, "--plant", "minimal", "--episodes", "all"]) == 2
     assert "also randomises plant.knee_torque_limit per episode" in capsys.readouterr().err
 
 
 def test_a_run_keeps_its_set_settings_and_a_resume_must_repeat_them(tmp_path, capsys):
     out = tmp_path / "train"
-    base = ["train", TASK, "--eval-interval", "2", "--serial", "--time-limit", "1",
+    base = ["train", *TASK, "--eval-interval", "2", "--serial", "--time-limit", "1",
             "--out", str(out)]
     assert main([*base, "--steps", "2", "--set", "controller.pid.d=20"]) == 0
     assert json.loads((out / "settings.json").read_text()) == {"controller.pid.d": 20}
@@ -229,7 +241,7 @@ def test_a_run_keeps_its_set_settings_and_a_resume_must_repeat_them(tmp_path, ca
 
 def test_the_start_alone_tells_episodes_apart_and_all_runs_each_once(tmp_path, capsys):
     # 0.002 s of jitter at 1 ms: starts 0, 1, 2; six seeds draw some of them twice
-    assert main(["evaluate", "baseline", TASK, "--episodes", "6", "--start-jitter", "0.002",
+    assert main(["evaluate", "baseline", *TASK, "--episodes", "6", "--start-jitter", "0.002",
                  "--time-limit", "0.3", "--out", str(tmp_path / "seeded")]) == 0
     seeded = json.loads((last_line(capsys) / "evaluation.json").read_text())
     by_start: dict[int, set] = {}
@@ -237,7 +249,7 @@ def test_the_start_alone_tells_episodes_apart_and_all_runs_each_once(tmp_path, c
         by_start.setdefault(e["start_steps"], set()).add((e["reward"], e["final_x"]))
     assert seeded["distinct_starts"] == len(by_start) < 6 and not seeded["all_starts"]
     assert all(len(outcomes) == 1 for outcomes in by_start.values())  # same start, same run
-    assert main(["evaluate", "baseline", TASK, "--episodes", "all", "--start-jitter", "0.002",
+    assert main(["evaluate", "baseline", *TASK, "--episodes", "all", "--start-jitter", "0.002",
                  "--time-limit", "0.3", "--seed", "40", "--workers", "2",
                  "--out", str(tmp_path / "all")]) == 0
     out = capsys.readouterr().out
@@ -250,121 +262,75 @@ def test_the_start_alone_tells_episodes_apart_and_all_runs_each_once(tmp_path, c
         if e["start_steps"] in by_start:
             assert by_start[e["start_steps"]] == {(e["reward"], e["final_x"])}
     with pytest.raises(SystemExit) as info:
-        main(["evaluate", "baseline", TASK, "--episodes", "most"])
+        main(["evaluate", "baseline", *TASK, "--episodes", "most"])
     assert info.value.code == 2
     assert "expected a whole number or 'all', got 'most'" in capsys.readouterr().err
-
-
-LATERAL = str(ROOT / "scenarios" / "ramp_down_10_minimal_lateral.toml")
-"""A shipped task whose [task] table observes the lateral offset and acts every 0.5 s."""
 
 
 def test_the_scenario_task_table_reaches_training_and_evaluation(tmp_path, capsys):
     from agent.checkpoint import load_policy
 
+    task = overlay(tmp_path, "[task]\nagent_period = 0.5\n")
     out = tmp_path / "train"
-    assert main(["train", LATERAL, "--steps", "2", "--eval-interval", "2", "--serial",
-                 "--time-limit", "1", "--out", str(out)]) == 0
+    assert main(["train", task, "--plant", "minimal", "--steps", "2", "--eval-interval", "2",
+                 "--serial", "--time-limit", "1", "--out", str(out)]) == 0
     config = json.loads((out / "config.json").read_text())
     policy = load_policy(out / "actor_latest.pt")
     assert policy.obs_dim == 8 and policy.metadata["observation"][-2:] == ["y", "vy"]
-    assert main(["evaluate", str(out / "actor_latest.pt"), LATERAL, "--episodes", "1",
-                 "--out", str(tmp_path)]) == 0
+    assert main(["evaluate", str(out / "actor_latest.pt"), task, "--plant", "minimal",
+                 "--episodes", "1", "--time-limit", "2", "--out", str(tmp_path)]) == 0
     report = json.loads((last_line(capsys) / "evaluation.json").read_text())
     ep = report["episode"][0]
-    assert report["time_limit"] == 60.0          # the task's, not EnvConfig's 30 s
     assert ep["sim_time"] * 2 == pytest.approx(round(ep["sim_time"] * 2))  # 0.5 s steps
     assert config["total_steps"] == 2
+    assert main(["evaluate", str(out / "actor_latest.pt"), task, "--plant", "minimal",
+                 "--episodes", "1", "--out", str(tmp_path)]) == 0
+    assert json.loads((last_line(capsys) / "evaluation.json").read_text())["time_limit"] == 60.0
 
 
-def test_a_policy_that_observes_other_things_is_a_one_line_error(tmp_path, capsys):
-    shipped = str(ROOT / "policies" / "ramp_down_10.pt")  # the paper's six observations
-    assert main(["evaluate", shipped, LATERAL, "--episodes", "1", "--out", str(tmp_path)]) == 2
+def test_a_policy_that_does_not_fit_the_task_is_a_one_line_error(tmp_path, capsys):
+    six = str(ROOT / "tests" / "data" / "actor_small_6obs.pt")
+    assert main(["evaluate", six, *TASK, "--episodes", "1", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "observes 6 values; this task observes roll" in err[0]
     assert "[task] observe" in err[0]
+    fast = overlay(tmp_path, "[task]\nagent_period = 0.5\n")
+    shipped = str(ROOT / "policies" / "ramp_up_10.pt")
+    assert main(["evaluate", shipped, fast, "--episodes", "1", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "acts every 1 s; this task's agent period is 0.5 s" in err[0]
 
 
-@pytest.mark.parametrize("policy, scenario, seed, seconds, metres", [
-    ("ramp_up_10_lateral.pt", "ramp_up_10_minimal_lateral_1s.toml", "0", "2", 0.5),
-    ("ramp_down_10_lateral.pt", "ramp_down_10_minimal_lateral_1s.toml", "0", "4", 0.5),
-])
-def test_the_shipped_lateral_actors_fit_the_lateral_scenarios(tmp_path, capsys, policy,
-                                                              scenario, seed, seconds, metres):
-    shipped = str(ROOT / "policies" / policy)
-    task = str(ROOT / "scenarios" / scenario)
-    assert main(["evaluate", shipped, task, "--episodes", "1", "--seed", seed, "--time-limit",
-                 seconds, "--out", str(tmp_path)]) == 0
-    ep = json.loads((last_line(capsys) / "evaluation.json").read_text())["episode"][0]
-    assert ep["reason"] == "time limit" and ep["distance"] > metres  # it walks
-    assert main(["evaluate", shipped, TASK, "--episodes", "1", "--out", str(tmp_path)]) == 2
-    assert "observes roll, pitch, yaw, wx, wy, wz, y, vy" in capsys.readouterr().err
+def test_a_policy_alone_runs_on_the_task_its_card_names(tmp_path, capsys):
+    shipped = str(ROOT / "policies" / "ramp_down_10.pt")
+    assert main(["evaluate", shipped, "--plant", "minimal", "--episodes", "1",
+                 "--time-limit", "1", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "on ramp_down_10:" in out
+    report = json.loads((Path(out.strip().splitlines()[-1]) / "evaluation.json").read_text())
+    assert report["scenario"] == str(ROOT / "scenarios" / "ramp_down_10.toml")
+    assert main(["evaluate", SMALL_ACTOR, "--episodes", "1", "--out", str(tmp_path)]) == 2
+    assert "has no card naming its task: give a SCENARIO" in capsys.readouterr().err
+    assert main(["evaluate", "baseline", "--out", str(tmp_path)]) == 2
 
 
-@pytest.mark.parametrize("policy, scenario, limit", [
-    ("ramp_down_10_lateral.pt", "ramp_down_10_minimal_lateral_1s_d20.toml", []),
-    ("ramp_down_10.pt", "ramp_down_10_minimal_d20.toml", ["--time-limit", "60"]),
-])
-def test_the_shipped_down_ramp_actors_reach_the_end_with_d_20(tmp_path, capsys, policy,
-                                                              scenario, limit):
-    # docs/results.md, "Twelfth session": with the PID's d doubled these actors reach the
-    # end from every start but one. Seed 4, one of the reported seeds 0-9, is an episode
-    # the lateral actor fails at the reference's d 10 (at the roll limit)
-    assert main(["evaluate", str(ROOT / "policies" / policy), str(ROOT / "scenarios" / scenario),
-                 "--episodes", "1", "--seed", "4", *limit, "--out", str(tmp_path)]) == 0
-    ep = json.loads((last_line(capsys) / "evaluation.json").read_text())["episode"][0]
-    assert ep["success"] and ep["reason"] == "goal"
-    assert ep["max_torque"] <= 50.0 + 1e-9
-
-
-# (policy, scenario, least ends of 5, least of those within 0.05 m). The trot is chaotic:
-# a single episode moves with the CPU the numbers are computed on (docs/results.md,
-# "Sixteenth session"), so each actor is held to a count over seeds 0-4 that its exact rate
-# over all 211 starts meets with a chance of 99 % or more on any machine.
-REFERENCE_ACTORS = [
-    ("ramp_up_10_reference.pt", "ramp_up_10_minimal_reference.toml", 4, 0),  # 209/211
-    ("ramp_down_10_reference.pt", "ramp_down_10_minimal_reference.toml", 2, 0),  # 183/211
-    # 208/211, 177 within
-    ("ramp_up_10_lateral_reference.pt", "ramp_up_10_minimal_lateral_reference.toml", 4, 2),
-    # 203/211, 137 within
-    ("ramp_down_10_lateral_reference.pt", "ramp_down_10_minimal_lateral_reference.toml", 3, 1),
-    # 206/211, 196 within
-    ("ramp_up_10_lateral_drift5_reference.pt", "ramp_up_10_minimal_lateral_reference.toml",
-     4, 3),
-    # 210/211, 201 within
-    ("ramp_down_10_lateral_drift5_reference.pt", "ramp_down_10_minimal_lateral_reference.toml",
-     4, 3),
-    # 210/211, 163 within (trained on knees derated to 42 N.m; evaluated on Table I's 50)
-    ("ramp_up_10_lateral_knee42_reference.pt", "ramp_up_10_minimal_lateral_reference.toml",
-     4, 1),
-    # the same 10 deg actor up the 15 deg ramp: 204/211 (6 drift past 0.2 m, 1 yaw)
-    ("ramp_up_10_lateral_knee42_reference.pt", "ramp_up_15_minimal_lateral_reference.toml",
-     3, 0),
-    # the knee42 actor refined on Table I's knees: 207/211, 181 within; 15 deg 210/211, 199
-    ("ramp_up_10_lateral_knee42_full_reference.pt", "ramp_up_10_minimal_lateral_reference.toml",
-     4, 2),
-    ("ramp_up_10_lateral_knee42_full_reference.pt", "ramp_up_15_minimal_lateral_reference.toml",
-     4, 3),
-    # that actor refined on the minimal plant at a 5e-5 s step: 210/211, 208 within; 15 deg
-    # 198/211, 197 within
-    ("ramp_up_10_lateral_finestep_reference.pt", "ramp_up_10_minimal_lateral_reference.toml",
-     4, 4),
-    ("ramp_up_10_lateral_finestep_reference.pt", "ramp_up_15_minimal_lateral_reference.toml",
-     3, 3),
+# (policy, task, least ends of 5, least of those within 0.05 m) on the minimal plant. The
+# trot is sensitive to round-off on that plant (docs/plant.md, "Conditioning"): a single
+# episode moves with the CPU the numbers are computed on, so each policy is held to a
+# count over seeds 0-4 that its exact rate over all 211 starts (docs/agent.md) meets with
+# a chance of 99 % or more on any machine.
+SHIPPED = [
+    ("ramp_up_10", "ramp_up_10", 4, 4),      # 210/211, 208 within
+    ("ramp_up_10", "ramp_up_15", 3, 3),      # 198/211, 197 within
+    ("ramp_down_10", "ramp_down_10", 4, 3),  # 210/211, 201 within
 ]
 
 
-@pytest.mark.parametrize("policy, scenario, ends, within", REFERENCE_ACTORS,
-                         ids=[f"{a[0].removesuffix('.pt')}-{a[1].removesuffix('.toml')}"
-                              for a in REFERENCE_ACTORS])
-def test_the_shipped_reference_controller_actors_reach_the_end(tmp_path, capsys, policy,
-                                                               scenario, ends, within):
-    # docs/results.md, "Fourteenth" to "Twenty-first session": trained on the reference
-    # implementation's controller (scenarios/*_reference.toml) at d 10, the lateral ones
-    # observing y and vy too (drift5: trained with the drift weight 5, knee42: and on
-    # derated knees, knee42_full: then refined on Table I's, finestep: then on the minimal
-    # plant at 5e-5 s; evaluated on the paper's task); seeds 0-4 are reported ones
-    assert main(["evaluate", str(ROOT / "policies" / policy), str(ROOT / "scenarios" / scenario),
+@pytest.mark.parametrize("policy, task, ends, within", SHIPPED,
+                         ids=[f"{p}-on-{t}" for p, t, _, _ in SHIPPED])
+def test_the_shipped_policies_reach_the_end(tmp_path, capsys, policy, task, ends, within):
+    assert main(["evaluate", str(ROOT / "policies" / f"{policy}.pt"),
+                 str(ROOT / "scenarios" / f"{task}.toml"), "--plant", "minimal",
                  "--episodes", "5", "--seed", "0", "--out", str(tmp_path)]) == 0
     episodes = json.loads((last_line(capsys) / "evaluation.json").read_text())["episode"]
     goals = [ep for ep in episodes if ep["success"] and ep["reason"] == "goal"]
@@ -380,7 +346,7 @@ def test_a_killed_training_stops_as_on_ctrl_c_without_a_traceback(tmp_path):
     out, log = tmp_path / "run", tmp_path / "stderr.txt"
     with open(log, "w") as stderr:       # a file, not a pipe: nothing can block on it
         proc = subprocess.Popen(
-            [sys.executable, "-m", "laelaps", "train", TASK, "--out", str(out), "--steps",
+            [sys.executable, "-m", "laelaps", "train", *TASK, "--out", str(out), "--steps",
              "100000", "--eval-interval", "5", "--time-limit", "3", "--seed", "1"],
             stdout=subprocess.DEVNULL, stderr=stderr, cwd=ROOT,
             env={**os.environ, "PYTHONWARNINGS": "ignore"})

@@ -3,17 +3,21 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from cosim import StepFailed, load_scenario
+from cosim import StepFailed
 from cosim.errors import ConfigurationError
+from cosim.scenario import read_scenario
 from plant import LaelapsPlant, MinimalPlant
 from plant.laelaps import GRAVITY, LEGS, StartPose, leg_forward_kinematics
 from plant.terrain import Terrain
 
 from .helpers import STEP, energy_balance, run_pd, started
+
+ROOT_SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
 TORQUES = {"LF.hip.torque": 2.0, "LF.knee.torque": -1.5, "RH.hip.torque": -1.0,
            "RH.knee.torque": 3.0, "LH.knee.torque": 0.5}
@@ -327,12 +331,13 @@ def test_a_step_that_is_not_a_multiple_of_the_internal_step_is_refused():
 
 
 def test_scenario_runs_the_minimal_plant_with_the_controller():
-    """The open-loop trot up the ramp: 0.115 m in 2 s on the Exudyn reduced plant."""
-    master = load_scenario("scenarios/ramp_up_10_minimal.toml")
+    """The open-loop trot up the ramp: 0.23 m in 2 s on the Exudyn reduced plant, 0.30 here."""
+    master = read_scenario(ROOT_SCENARIOS / "ramp_up_10.toml",
+                           [ROOT_SCENARIOS / "plants" / "minimal.toml"]).build()
     assert type(master.components["plant"]) is MinimalPlant
     master.initialize(0.0)
     master.run(2.0)
-    assert 0.05 < master.get("plant.body.x") < 0.2
+    assert 0.15 < master.get("plant.body.x") < 0.4
     assert abs(master.get("plant.body.roll")) < 0.3
 
 

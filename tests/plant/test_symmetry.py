@@ -38,9 +38,12 @@ def mirrored(p: LaelapsParameters) -> LaelapsParameters:
 def trot_pose(plant_type, params: LaelapsParameters, phases: dict[str, float],
               seconds: float) -> np.ndarray:
     """Body pose at each 1 ms step of the fixed-centre trot up the 10 deg ramp."""
+    # the derivative on the velocity input: the default's backward difference of the error
+    # divides the Exudyn solver's 1e-8 Newton tolerance by the 1 ms period, and that noise
+    # alone grows the mirror difference to 5e-5 in 0.3 s (7.6e-10 with this derivative)
     comps = {"plant": plant_type(terrain="ramp", ramp_angle_deg=10.0, params=params,
                                  reduced=True),
-             "controller": LaelapsController()}
+             "controller": LaelapsController(derivative="velocity")}
     master = Master(comps, matching_connections(comps, "controller", "plant")
                     + matching_connections(comps, "plant", "controller"), step_size=1e-3)
     for leg, phase in phases.items():
