@@ -72,6 +72,34 @@ class EvalResult:
         return float(np.mean([e.reward for e in self.episodes]))
 
 
+def map_in_processes(fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]], workers: int,
+                     on_result: Callable[[Any], None] | None = None) -> list[Any]:
+    """``[fn(*job) for job in jobs]``, spread over ``workers`` spawned processes.
+
+    The one place the project spreads work over processes (evaluation, selection, the
+    results plan). ``fn`` and the jobs must be picklable; results come back in the jobs'
+    order, and ``on_result`` sees each as it finishes. With ``workers`` <= 1 (or one
+    job) everything runs here. A worker's exception is raised here, with its message.
+    """
+    if workers <= 1 or len(jobs) < 2:
+        results = []
+        for job in jobs:
+            results.append(fn(*job))
+            if on_result is not None:
+                on_result(results[-1])
+        return results
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=mp.get_context("spawn")) as pool:
+        futures = {pool.submit(fn, *job): k for k, job in enumerate(jobs)}
+        results: list[Any] = [None] * len(jobs)
+        for future in as_completed(futures):
+            results[futures[future]] = future.result()
+            if on_result is not None:
+                on_result(results[futures[future]])
+    return results
+
+
 def run_episodes(env: Any, policy: Callable[[np.ndarray], np.ndarray], seeds: Sequence[int],
                  max_steps: int | None = None) -> list[EpisodeResult]:
     """Run one deterministic episode per seed with ``policy`` and return their results.
@@ -88,18 +116,12 @@ def run_episodes(env: Any, policy: Callable[[np.ndarray], np.ndarray], seeds: Se
         Safety cap on an episode's length, in agent steps (the env's own time limit
         normally ends it).
     """
+    from .evaluation import play
+
     results = []
     for seed in seeds:
-        obs, _ = env.reset(seed=int(seed))
-        total, n, terminated, truncated, info = 0.0, 0, False, False, {}
-        while not (terminated or truncated):
-            obs, reward, terminated, truncated, info = env.step(policy(obs))
-            total += float(reward)
-            n += 1
-            if max_steps is not None and n >= max_steps:
-                truncated = True
-        results.append(EpisodeResult(total, n, bool(terminated), bool(truncated),
-                                     _scalars(info)))
+        total, n, terminated, truncated, info = play(env, policy, seed, max_steps=max_steps)
+        results.append(EpisodeResult(total, n, terminated, truncated, _scalars(info)))
     return results
 
 

@@ -53,7 +53,7 @@ from .checkpoint import (
 )
 from .ddpg import DDPG, DDPGConfig
 from .logging import ProgressBar, RunLogger
-from .parallel import EvalResult, EvalWorker, SerialEvaluator, actor_weights, run_episodes
+from .parallel import EvalResult, EvalWorker, SerialEvaluator, actor_weights
 from .warmstart import start_from_checkpoint, start_from_policy
 
 BEST_ACTOR_NAME = "actor_best.pt"
@@ -528,16 +528,5 @@ def _checkpoint(path: Path, agent: DDPG, loop: _Loop, config: TrainConfig, env: 
                   {"step": loop.step, "best_eval_reward": loop.best_eval_reward, **metadata})
 
 
-def evaluate_policy_file(policy_path: str | os.PathLike, env_fn: EnvFactory, episodes: int = 10,
-                         seed: int = 0) -> list[float]:
-    """Returns of ``episodes`` deterministic episodes (seeds ``seed + i``) of a saved policy."""
-    policy = load_policy(policy_path)
-    env = env_fn()
-    try:
-        return [r.reward for r in run_episodes(env, policy, [seed + i for i in range(episodes)])]
-    finally:
-        env.close()
-
-
-__all__ = ["TrainConfig", "TrainResult", "UnitActions", "evaluate_policy_file", "gym_env_factory",
+__all__ = ["TrainConfig", "TrainResult", "UnitActions", "gym_env_factory",
            "make_gym_env", "train"]

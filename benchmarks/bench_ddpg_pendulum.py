@@ -35,17 +35,23 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from agent.checkpoint import load_policy  # noqa: E402
 from agent.ddpg import DDPGConfig  # noqa: E402
-from agent.train import (  # noqa: E402
-    TrainConfig,
-    evaluate_policy_file,
-    gym_env_factory,
-    make_gym_env,
-    train,
-)
+from agent.parallel import run_episodes  # noqa: E402
+from agent.train import TrainConfig, gym_env_factory, make_gym_env, train  # noqa: E402
 
 TARGET = -200.0
 SCORE_SEED = 5_000_000  # scoring episodes use seeds SCORE_SEED + i, unseen in training
+
+def returns(policy_path: Path, env_fn, episodes: int) -> list[float]:
+    """Returns of deterministic episodes of a saved policy on seeds SCORE_SEED + i."""
+    env = env_fn()
+    try:
+        seeds = [SCORE_SEED + i for i in range(episodes)]
+        return [r.reward for r in run_episodes(env, load_policy(policy_path), seeds)]
+    finally:
+        env.close()
+
 
 #: Settings per benchmark configuration; everything not named keeps the paper's default.
 CONFIGS: dict[str, dict[str, object]] = {
@@ -89,8 +95,8 @@ def run_one(name: str, seed: int, steps: int, episodes: int, out_root: Path,
     t0 = time.perf_counter()
     res = train(env_fn, cfg, out)
     wall = time.perf_counter() - t0
-    final = evaluate_policy_file(res.latest_actor, env_fn, episodes, SCORE_SEED)
-    best = evaluate_policy_file(res.best_actor, env_fn, episodes, SCORE_SEED)
+    final = returns(res.latest_actor, env_fn, episodes)
+    best = returns(res.best_actor, env_fn, episodes)
     return {"final": float(np.mean(final)), "best": float(np.mean(best)),
             "best_eval": res.best_eval_reward, "steps_per_s": res.steps_per_s, "wall_s": wall}
 

@@ -1,15 +1,18 @@
-"""A progress bar on stderr: simulated time and real-time factor, for long runs only.
+"""Progress on stderr: a run's simulated time, an evaluation's episodes.
 
-Nothing is shown until the run has taken ``delay`` seconds of wall time, so short runs
+:class:`Progress` shows a run's simulated time and real-time factor, for long runs only:
+nothing is shown until the run has taken ``delay`` seconds of wall time, so short runs
 stay quiet. On a terminal the bar redraws in place; into a file or pipe it writes a
-plain line now and then.
+plain line now and then. :func:`episode_progress` ticks once per evaluation episode
+(tqdm on a terminal, a line per episode in a log).
 """
 
 from __future__ import annotations
 
 import sys
 import time as _time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import TextIO
 
 DELAY = 3.0  # s of wall time before anything is shown
@@ -85,3 +88,44 @@ class Progress:
             self.stream.write(text + "\n")
         self.stream.flush()
         self.shown = True
+
+
+@contextmanager
+def episode_progress(total: int, label: str, enabled: bool = True,
+                     stream: TextIO | None = None) -> Iterator[Callable[[dict], None]]:
+    """Progress of an evaluation, one tick per finished episode record.
+
+    On a terminal a tqdm bar (episodes done, how many reached the end, time left); into a
+    file or pipe one plain line per episode. Yields the tick function (a no-op when
+    ``enabled`` is false).
+    """
+    stream = sys.stderr if stream is None else stream
+    if not enabled:
+        yield lambda record: None
+        return
+    done = {"n": 0, "ends": 0}
+    if stream.isatty():
+        from tqdm import tqdm
+
+        with tqdm(total=total, desc=label, unit="episode", file=stream, leave=False,
+                  dynamic_ncols=True) as bar:
+            def tick(record: dict) -> None:
+                done["ends"] += bool(record.get("success"))
+                bar.set_postfix_str(f"{done['ends']} at the end", refresh=False)
+                bar.update(1)
+
+            yield tick
+        return
+
+    began = _time.monotonic()
+
+    def line(record: dict) -> None:
+        done["n"] += 1
+        done["ends"] += bool(record.get("success"))
+        distance = record.get("distance")
+        print(f"{label}: {done['n']}/{total} episodes, {done['ends']} at the end "
+              f"(seed {record.get('seed')}: {record.get('reason')}"
+              f"{'' if distance is None else f', {distance:.2f} m'}), "
+              f"{_time.monotonic() - began:.0f} s", file=stream, flush=True)
+
+    yield line

@@ -3,40 +3,48 @@
 A count of episodes that reached the ramp's end is a binomial sample of the policy's
 success rate; ten episodes measure it roughly (at a rate of 0.7 the count spreads over
 about 5 to 9). ``laelaps evaluate`` reports the interval, ``laelaps select`` the test.
+Both are scipy.stats': the Wilson score interval of ``binomtest``, and
+``chi2_contingency`` on the actors' success/failure table, with a permutation p-value
+where the expected counts are small (under 5), as they are for ten-episode counts.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
+import numpy as np
 
-def wilson_interval(successes: int, episodes: int, z: float = 1.96) -> tuple[float, float]:
-    """Wilson score interval of a success rate (95 % for the default ``z``).
+#: Resamples of the permutation test (seeded: the same counts give the same p-value).
+PERMUTATIONS = 9999
+
+
+def wilson_interval(successes: int, episodes: int, confidence: float = 0.95
+                    ) -> tuple[float, float]:
+    """Wilson score interval of a success rate (scipy.stats.binomtest).
 
     Parameters
     ----------
     successes, episodes : int
         Episodes that reached the end, and episodes run (> 0).
-    z : float
-        Standard-normal quantile of the interval.
+    confidence : float
+        Confidence level of the interval.
 
     Returns
     -------
     (low, high) : tuple of float
         Bounds of the rate, within [0, 1].
     """
+    from scipy.stats import binomtest
+
     if episodes <= 0 or not 0 <= successes <= episodes:
         raise ValueError(f"need 0 <= successes <= episodes and episodes > 0, got "
                          f"{successes} of {episodes}")
-    p, n = successes / episodes, episodes
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return max(0.0, centre - half), min(1.0, centre + half)
+    ci = binomtest(int(successes), int(episodes)).proportion_ci(confidence, method="wilson")
+    return float(ci.low), float(ci.high)
 
 
-def homogeneity(rows: list[dict[str, Any]]) -> dict[str, float] | None:
-    """Chi-square test that all actors share one success rate.
+def homogeneity(rows: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """Test that all actors share one success rate (chi-square on their 2 x k table).
 
     Parameters
     ----------
@@ -46,20 +54,27 @@ def homogeneity(rows: list[dict[str, Any]]) -> dict[str, float] | None:
     Returns
     -------
     dict or None
-        ``pooled_rate``, ``chi2``, ``dof`` and ``p_value`` (the chance of counts at
-        least this spread if every actor had the pooled rate); None for fewer than two
-        actors or a pooled rate of 0 or 1, where the test says nothing.
+        ``pooled_rate``, ``chi2``, ``dof``, ``p_value`` (the chance of counts at least
+        this spread if every actor had the pooled rate) and ``method`` (``"chi-square"``,
+        or ``"permutation"`` where an expected count is under 5 and the asymptotic
+        p-value would not hold); None for fewer than two actors or a pooled rate of 0 or
+        1, where the test says nothing.
     """
-    from scipy.stats import chi2
+    from scipy.stats import PermutationMethod, chi2_contingency
 
     if len(rows) < 2:
         return None
-    wins = sum(r["successes"] for r in rows)
-    total = sum(r["episodes"] for r in rows)
-    rate = wins / total
+    table = np.array([[r["successes"], r["episodes"] - r["successes"]] for r in rows])
+    rate = table[:, 0].sum() / table.sum()
     if rate in (0.0, 1.0):
         return None
-    stat = sum((r["successes"] - r["episodes"] * rate) ** 2 / (r["episodes"] * rate * (1 - rate))
-               for r in rows)
-    dof = len(rows) - 1
-    return {"pooled_rate": rate, "chi2": stat, "dof": dof, "p_value": float(chi2.sf(stat, dof))}
+    result = chi2_contingency(table, correction=False)
+    method = "chi-square"
+    p_value = float(result.pvalue)
+    if np.min(result.expected_freq) < 5:
+        method = "permutation"
+        exact = chi2_contingency(table, correction=False, method=PermutationMethod(
+            n_resamples=PERMUTATIONS, rng=np.random.default_rng(0)))
+        p_value = float(exact.pvalue)
+    return {"pooled_rate": float(rate), "chi2": float(result.statistic),
+            "dof": int(result.dof), "p_value": p_value, "method": method}

@@ -40,9 +40,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing as mp
 import re
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
@@ -138,19 +136,6 @@ def rank_key(row: dict[str, Any], by: str = "on-target") -> tuple[int, int, floa
     return row["on_target"], row["successes"], row["mean_distance"]
 
 
-def _evaluate_actor(env_fn: Any, actor: str, seeds: list[int], folder: str,
-                    settings: dict[str, Any]) -> dict[str, Any]:
-    from .training import evaluate_seeds
-
-    out = _set_aside(Path(folder))
-    out.mkdir(parents=True, exist_ok=True)     # an empty one may be left
-    starts = settings.get("starts")
-    report = evaluate_seeds(env_fn, actor, seeds, out, starts)
-    report.update(policy=str(Path(actor).resolve()), all_starts=starts is not None, **settings)
-    write_atomic(out / "evaluation.json", json.dumps(report, indent=2) + "\n")
-    return report
-
-
 def _set_aside(folder: Path) -> Path:
     """Rename a non-empty ``folder`` (an evaluation made with other settings) to
     ``<name>.replaced-<k>`` so that a new one never mixes with its episode files nor
@@ -189,9 +174,14 @@ def _evaluate_all(env_fn: Any, actors: list[tuple[int, Path]], root: Path,
     """Evaluation report per step of ``actors`` on ``settings["seeds"]``.
 
     Each report goes to ``root/actor_step_NNNNNN/evaluation.json``; one already there with
-    the same settings is reused. ``workers`` actors are run at a time, one process each.
+    the same settings is reused. The episodes of the others are spread over ``workers``
+    processes (:func:`agent.evaluation.evaluate_policies`).
     """
-    seeds = settings["seeds"]
+    from agent.evaluation import evaluate_policies
+
+    from .progress import episode_progress
+
+    seeds, starts = settings["seeds"], settings.get("starts")
     reports: dict[int, dict[str, Any]] = {}
     todo = []
     for step, path in actors:
@@ -200,30 +190,24 @@ def _evaluate_all(env_fn: Any, actors: list[tuple[int, Path]], root: Path,
         if cached is not None:
             reports[step] = cached
         else:
-            todo.append((step, path, folder))
-    if workers == 1 or len(todo) < 2:
-        for step, path, folder in todo:
-            reports[step] = _evaluate_actor(env_fn, str(path), seeds, str(folder), settings)
-    else:
-        with ProcessPoolExecutor(min(workers, len(todo)),
-                                 mp_context=mp.get_context("spawn")) as pool:
-            done = pool.map(_evaluate_actor, [env_fn] * len(todo), [str(p) for _, p, _ in todo],
-                            [seeds] * len(todo), [str(f) for *_, f in todo],
-                            [settings] * len(todo))
-            for (step, _, _), report in zip(todo, done, strict=True):
-                reports[step] = report
+            todo.append((step, path, _set_aside(folder)))
+    for *_, folder in todo:
+        folder.mkdir(parents=True, exist_ok=True)
+    with episode_progress(len(todo) * len(seeds), f"select: {len(todo)} actors") as tick:
+        done = evaluate_policies(env_fn, [str(p) for _, p, _ in todo], seeds,
+                                 [f for *_, f in todo], starts, workers, tick)
+    for (step, path, folder), report in zip(todo, done, strict=True):
+        report.update(policy=str(path.resolve()), all_starts=starts is not None, **settings)
+        write_atomic(folder / "evaluation.json", json.dumps(report, indent=2) + "\n")
+        reports[step] = report
     return reports
 
 
 def select_command(args: argparse.Namespace) -> int:
     """Evaluate the run's kept actors, print and write their ranking."""
-    from .training import (
-        check_all_starts,
-        check_evaluation_options,
-        check_policy_fits,
-        scenario_env,
-        start_count,
-    )
+    from agent.evaluation import check_fits
+
+    from .training import check_all_starts, check_evaluation_options, scenario_env, start_count
 
     run = Path(args.run)
     if not run.is_dir():
@@ -264,7 +248,7 @@ def select_command(args: argparse.Namespace) -> int:
                        f"{confirm_seeds[0]}-{confirm_seeds[-1]} overlap the ranking's "
                        f"{seeds[0]}-{seeds[-1]}; expected fresh seeds")
     for _, path in actors:
-        check_policy_fits(str(path), env_fn.config)
+        check_fits(str(path), env_fn.config)
     settings = {"scenario": str(Path(args.scenario).resolve()),
                 "settings": json.loads(json.dumps(dict(env_fn.settings))),
                 "overlays": json.loads(json.dumps(list(env_fn.overlays))), "seeds": seeds,

@@ -11,14 +11,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-import time
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from cosim.files import write_atomic
 
@@ -32,7 +28,6 @@ from .cli import (
     register,
     settings_of,
 )
-from .rates import wilson_interval
 
 TRAIN_OUT = "runs"
 
@@ -44,24 +39,20 @@ def scenario_env(path: Path, time_limit: float | None,
     """The scenario of ``path`` and a picklable factory of its task's env.
 
     The task's settings are the scenario's ``[task]`` table over :class:`EnvConfig`'s
-    defaults; the ramp angle is read from the plant's options; ``time_limit`` (s) and
-    ``start_jitter`` (s) override the task's when given (None: keep them). ``settings``
-    (``--set``) change components' options or parameters, in the returned scenario and in
-    every env the factory builds; ``overlays`` (``--plant``, ``--controller``: files or
-    tables, :func:`cosim.scenario.read_scenario`) are merged over the file before them,
-    there too.
+    defaults, the ramp angle the plant's (:meth:`agent.env.EnvConfig.from_scenario`);
+    ``time_limit`` (s) and ``start_jitter`` (s) override the task's when given (None:
+    keep them). ``settings`` (``--set``) change components' options or parameters, in
+    the returned scenario and in every env the factory builds; ``overlays``
+    (``--plant``, ``--controller``: files or tables, :func:`cosim.scenario.read_scenario`)
+    are merged over the file before them, there too.
     """
     from agent.env import EnvConfig, ScenarioEnvFactory
     from cosim.scenario import read_scenario
 
-    from .results import ramp_angle_rad
-
     overlays = tuple(dict(o) if isinstance(o, Mapping) else str(Path(o).resolve())
                      for o in overlays)   # absolute: the workers' folder may differ
     scenario = read_scenario(path, overlays).with_settings(settings or {})
-    cfg = EnvConfig.from_task(scenario.task, path)
-    angle = ramp_angle_rad(scenario, cfg.plant)
-    cfg = replace(cfg, ramp_angle_deg=0.0 if angle is None else math.degrees(angle))
+    cfg = EnvConfig.from_scenario(scenario)
     if time_limit is not None:
         cfg = replace(cfg, time_limit=time_limit)
     if start_jitter is not None:
@@ -256,6 +247,9 @@ def _add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
                              "depends on its seed only, so the report is the same")
     parser.add_argument("--out", metavar="DIR", default="runs",
                         help="folder that receives the result folder (default: runs/)")
+    parser.add_argument("--no-progress", action="store_true",
+                        help="no progress on stderr (a bar on a terminal, a line per "
+                             "episode in a log)")
     add_settings_option(parser)
 
 
@@ -282,7 +276,8 @@ def evaluate_command(args: argparse.Namespace) -> int:
     folder, report = run_evaluation(args.policy, scenario, args.episodes, args.seed,
                                     args.time_limit, args.start_jitter, Path(args.out),
                                     workers=args.workers, settings=settings_of(args),
-                                    overlays=overlays_of(args))
+                                    overlays=overlays_of(args),
+                                    progress=not args.no_progress)
     low, high = report["success_interval"]
     if report.get("all_starts"):
         spread = f"exact: all {report['episodes']} starts"
@@ -301,7 +296,8 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int | str, s
                    time_limit: float | None = None, start_jitter: float = 0.21,
                    out: Path = Path("runs"), workers: int = 1,
                    settings: dict[str, Any] | None = None,
-                   overlays: Sequence[Any] = ()) -> tuple[Path, dict[str, Any]]:
+                   overlays: Sequence[Any] = (), progress: bool = True
+                   ) -> tuple[Path, dict[str, Any]]:
     """Evaluate ``policy_name`` (a .pt file or ``"baseline"``); return (folder, report).
 
     The folder (``out/evaluate-<scenario>-<time>``) receives ``evaluation.json`` and each
@@ -315,6 +311,9 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int | str, s
     so its success rate is the policy's exact rate on the task (``all_starts`` true in
     the report). Seeded episodes draw their starts with replacement, and repeat some.
     """
+    from agent.evaluation import check_fits, evaluate_policy, policy_label
+
+    from .progress import episode_progress
     from .results import make_run_folder
 
     everyone = episodes == ALL
@@ -323,24 +322,13 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int | str, s
     if everyone:
         check_all_starts(env_fn.config)
         episodes = start_count(scenario, start_jitter)
-    _, label = check_policy_fits(policy_name, env_fn.config)  # before any work
+    check_fits(policy_name, env_fn.config)  # before any work
+    label = policy_label(policy_name)
     folder = make_run_folder(out, f"evaluate-{scenario.name}")
     seeds = list(range(seed, seed + episodes))
     starts = list(range(episodes)) if everyone else None
-    workers = min(workers, episodes)
-    if workers == 1:
-        report = evaluate_seeds(env_fn, policy_name, seeds, folder, starts)
-    else:
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
-
-        chunks = [seeds[i::workers] for i in range(workers)]
-        start_chunks = [None if starts is None else starts[i::workers] for i in range(workers)]
-        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
-            parts = list(pool.map(evaluate_seeds, [env_fn] * workers, [policy_name] * workers,
-                                  chunks, [folder] * workers, start_chunks))
-        report = summarize(sorted((e for p in parts for e in p["episode"]),
-                                  key=lambda e: e["seed"]))
+    with episode_progress(episodes, f"evaluate {scenario.name}", progress) as tick:
+        report = evaluate_policy(env_fn, policy_name, seeds, folder, starts, workers, tick)
     report.update(policy=label, policy_label=label, scenario=str(scenario_path.resolve()),
                   settings=dict(env_fn.settings), overlays=list(env_fn.overlays),
                   time_limit=env_fn.config.time_limit,
@@ -359,18 +347,6 @@ def check_evaluation_options(episodes: int, start_jitter: float, workers: int) -
         raise CliError(f"--workers must be >= 1, got {workers}")
 
 
-def evaluate_seeds(env_fn: Any, policy_name: str, seeds: list[int], folder: Path,
-                   starts: list[int] | None = None) -> dict[str, Any]:
-    """One process's share of an evaluation: build the env and policy, run ``seeds`` (from
-    ``starts``, when given)."""
-    policy, _ = _policy(policy_name)
-    env = env_fn()
-    try:
-        return evaluate(env, policy, seeds, folder, starts)
-    finally:
-        env.close()
-
-
 def task_scenario(policy_name: str) -> Path:
     """The scenario of a policy's own task, from the card stored in the policy file."""
     if policy_name == "baseline":
@@ -386,118 +362,6 @@ def task_scenario(policy_name: str) -> Path:
         raise CliError(f"policy {policy_name}: its task {card.task!r} is not a scenario of "
                        f"this project (expected {path})")
     return path
-
-
-def check_policy_fits(policy_name: str, config: Any) -> tuple[Any, str]:
-    """Load a policy (or the baseline) and refuse it unless it fits the task.
-
-    Returns (policy, label). A policy fits a task that observes what it observes, in
-    order, and acts at its agent period (both recorded in the policy file; a file that
-    records neither is checked by its observation length only). The baseline observes
-    nothing and fits every task.
-    """
-    from agent.cards import CardError, check_fits
-
-    policy, label = _policy(policy_name)
-    if policy_name == "baseline":
-        return policy, label
-    want = tuple(config.observe)
-    if policy.obs_dim != len(want):
-        raise CliError(f"policy {policy_name} observes {policy.obs_dim} values; this task "
-                       f"observes {', '.join(want)} (set [task] observe in the scenario to "
-                       f"match)")
-    try:
-        check_fits(policy.metadata, want, config.agent_period, policy_name)
-    except CardError as exc:
-        raise CliError(str(exc)) from None
-    return policy, label
-
-
-def _policy(name: str):
-    if name == "baseline":
-        return (lambda obs: np.zeros(8, dtype=np.float32)), "baseline (fixed centres)"
-    from agent.checkpoint import load_policy
-
-    return load_policy(name), str(Path(name).resolve())
-
-
-def evaluate(env: Any, policy: Any, seeds: Any, folder: Path | None = None,
-             starts: Sequence[int] | None = None) -> dict[str, Any]:
-    """Run one deterministic episode per seed; return the evaluation report.
-
-    Parameters
-    ----------
-    env : LaelapsEnv
-        The task.
-    policy : callable
-        ``obs -> action`` in [-1, 1].
-    seeds : iterable of int
-        One episode per seed.
-    folder : Path, optional
-        Where each episode's signals go, as ``episode-<seed>.npz`` (100 Hz).
-    starts : sequence of int, optional
-        The start (``reset`` option ``start_steps``) of each seed's episode; default: the
-        seeded draw.
-    """
-    master = env.master
-    plant, ctrl = env.config.plant, env.config.controller
-    body = [f"{plant}.body.{n}" for n in ("x", "y", "z", "roll", "pitch", "yaw")]
-    rates = [f"{plant}.body.{n}" for n in ("wx", "wy", "wz")]
-    rec = master.add_recorder(body + rates + [f"{ctrl}.*.torque"], decimation=10)
-    episodes = []
-    seeds = list(seeds)
-    starts = [None] * len(seeds) if starts is None else list(starts)
-    if len(starts) != len(seeds):
-        raise ValueError(f"evaluate: {len(starts)} starts for {len(seeds)} seeds")
-    for seed, start in zip(seeds, starts, strict=True):
-        began = time.perf_counter()
-        obs, info = env.reset(seed=int(seed), options={"start_steps": start})
-        start_steps, randomized = info.get("start_steps"), info.get("randomized")
-        rec.clear()
-        rec.sample(master.time)
-        total, done, info = 0.0, False, {}
-        while not done:
-            obs, reward, terminated, truncated, info = env.step(policy(obs))
-            total += reward
-            done = terminated or truncated
-        a = rec.arrays()
-        if folder is not None:
-            rec.to_npz(folder / f"episode-{int(seed)}.npz")
-        torques = [v for k, v in a.items() if k.endswith(".torque")]
-        episodes.append({
-            "seed": int(seed), "start_steps": start_steps, "reward": total,
-            **({"randomized": randomized} if randomized else {}),
-            "success": bool(info.get("success", False)),
-            "reason": info.get("reason"), "failure": info.get("failure"),
-            "sim_time": info.get("time"),
-            "distance": info.get("distance"), "drift": info.get("drift"),
-            "final_x": float(a[body[0]][-1]), "final_y": float(a[body[1]][-1]),
-            "final_z": float(a[body[2]][-1]),
-            "max_roll": float(np.max(np.abs(a[body[3]]))),
-            "max_pitch": float(np.max(np.abs(a[body[4]]))),
-            "max_yaw": float(np.max(np.abs(a[body[5]]))),
-            "max_torque": float(max(np.max(np.abs(t)) for t in torques)) if torques else None,
-            "wall_time": time.perf_counter() - began,
-        })
-    return summarize(episodes)
-
-
-def summarize(episodes: list[dict[str, Any]]) -> dict[str, Any]:
-    """The evaluation report of a list of episode records (as :func:`evaluate` makes)."""
-    n = len(episodes)
-    wins = sum(bool(e["success"]) for e in episodes)
-    starts = [e.get("start_steps") for e in episodes]
-    return {
-        "episodes": n,
-        "successes": wins,
-        # episodes of one start are the same episode unless the task randomises more
-        "distinct_starts": None if None in starts else len(set(starts)),
-        "success_rate": wins / n,
-        "success_interval": list(wilson_interval(wins, n)),
-        "mean_reward": float(np.mean([e["reward"] for e in episodes])),
-        "mean_distance": float(np.mean([e["distance"] or 0.0 for e in episodes])),
-        "episode": episodes,
-    }
 
 
 register("train", "train DDPG on a scenario's task (checkpoints, logs, best/latest actor)",

@@ -27,3 +27,15 @@ def test_homogeneity_tells_chance_spread_from_real_differences():
     assert apart["p_value"] == pytest.approx(7.74e-6, rel=1e-2)
     assert homogeneity(rows[:1]) is None
     assert homogeneity([{"successes": 10, "episodes": 10}] * 2) is None
+
+
+def test_small_counts_get_a_permutation_p_value_close_to_fishers_exact_test():
+    from scipy.stats import fisher_exact
+
+    rows = [{"successes": 10, "episodes": 10}, {"successes": 5, "episodes": 10}]
+    test = homogeneity(rows)
+    assert test["method"] == "permutation"       # expected failures 2.5 < 5
+    exact = fisher_exact([[10, 0], [5, 5]]).pvalue   # 0.0325
+    assert test["p_value"] == pytest.approx(exact, abs=0.01)
+    assert test["p_value"] > 0.0099                   # the chi-square p, 0.0098, is too small
+    assert homogeneity(rows) == test                  # seeded: the same every time
