@@ -237,9 +237,10 @@ def write_results(
     outcome = outcome or RunOutcome()
     header = (f"Scenario {scenario.name}, resolved from {scenario.path}\n"
               f"written by laelaps on {_dt.datetime.now().isoformat(timespec='seconds')}")
-    from cosim.toml_writer import dump_toml
+    import tomli_w
 
-    write_atomic(folder / "scenario.toml", dump_toml(scenario.resolved(master), header))
+    comment = "".join(f"# {line}".rstrip() + "\n" for line in header.splitlines())
+    write_atomic(folder / "scenario.toml", comment + tomli_w.dumps(scenario.resolved(master)))
     recorder.to_npz(folder / "signals.npz")
     recorder.to_csv(folder / "signals.csv")
 

@@ -9,19 +9,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import tomli_w
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from cosim import Component, ConfigurationError, Master, real
 from cosim.scenario import (
     ScenarioError,
-    _quote,
     compose_scenario,
     load_scenario,
     parse_setting,
     read_scenario,
+    toml_key,
 )
-from cosim.toml_writer import dump_toml
 
 HERE = __name__  # the import path of this module, for "module:Class" in scenarios
 PROPERTY = settings(max_examples=60, deadline=None, derandomize=True,
@@ -291,7 +291,7 @@ def test_parse_setting_refuses_what_is_not_a_setting(text):
 def test_task_table_is_kept_as_written_and_ignored_by_the_master(tmp_path):
     doc = base_doc()
     doc["task"] = {"agent_period": 0.5, "observe": ["roll", "y"], "flag": True, "name": "a"}
-    scenario = read_scenario(write(tmp_path, dump_toml(doc)))
+    scenario = read_scenario(write(tmp_path, tomli_w.dumps(doc)))
     assert scenario.task == doc["task"]
     assert scenario.resolved()["task"] == doc["task"]
     assert read_scenario(write(tmp_path, BASE, "plain.toml")).task == {}
@@ -444,7 +444,7 @@ MISTAKES = [
 @pytest.mark.parametrize("mutate, fragments", MISTAKES,
                          ids=[f[1][0].split(":")[0] + f"-{i}" for i, f in enumerate(MISTAKES)])
 def test_every_mistake_is_one_line_naming_file_key_and_expectation(tmp_path, mutate, fragments):
-    path = write(tmp_path, dump_toml(mutate(base_doc())))
+    path = write(tmp_path, tomli_w.dumps(mutate(base_doc())))
     expect_error(path, *fragments)
 
 
@@ -599,7 +599,7 @@ def test_property_a_value_of_the_wrong_type_is_named(tmp_path_factory, leaf, val
     kind = _TYPED_LEAVES[leaf]
     assume(not _is_kind(value, kind))  # the right type: other tests check values
     doc = _set(base_doc(), list(leaf), value)
-    path = write(tmp_path_factory.mktemp("wrong"), dump_toml(doc))
+    path = write(tmp_path_factory.mktemp("wrong"), tomli_w.dumps(doc))
     key = ".".join(leaf).replace(".0.", "[0].")
     err = expect_error(path, key)
     assert "expected" in err.reason
@@ -625,10 +625,10 @@ def test_property_an_unknown_key_anywhere_is_named(tmp_path_factory, table, key,
     doc = base_doc()
     doc["plots"] = [{"title": "y", "variables": ["lag.y"]}]
     doc = _set(doc, [*table, key], value)
-    path = write(tmp_path_factory.mktemp("unknown"), dump_toml(doc))
+    path = write(tmp_path_factory.mktemp("unknown"), tomli_w.dumps(doc))
     err = expect_error(path, "unknown key")
     prefix = ".".join(table).replace(".0", "[0]")
-    assert err.key == (f"{prefix}." if prefix else "") + _quote(key)
+    assert err.key == (f"{prefix}." if prefix else "") + toml_key(key)
 
 
 _LAG_VARIABLES = {"tau", "gain", "u", "y", "y_local"}
@@ -647,7 +647,7 @@ def test_property_an_unknown_variable_is_named_wherever_it_is_used(tmp_path_fact
         key = "record.variables[1]"
     elif where == "inputs":
         doc["inputs"] = {name: 1.0}
-        key = f"inputs.{_quote(name)}"
+        key = f"inputs.{toml_key(name)}"
     elif where == "plots":
         doc["plots"] = [{"title": "t", "variables": [name]}]
         key = "plots[0].variables[0]"
@@ -655,7 +655,7 @@ def test_property_an_unknown_variable_is_named_wherever_it_is_used(tmp_path_fact
         del doc["connect"]
         doc["connections"] = [["source.u", name]]
         key = "connections[0][1]"
-    err = expect_error(write(tmp_path_factory.mktemp("var"), dump_toml(doc)), key)
+    err = expect_error(write(tmp_path_factory.mktemp("var"), tomli_w.dumps(doc)), key)
     assert err.key == key and f"has no variable {var!r}" in err.reason
 
 
@@ -673,7 +673,7 @@ def test_property_out_of_range_numbers_are_refused(tmp_path_factory, step, rate,
         doc["record"]["decimation"], key = decimation, "record.decimation"
     else:
         doc["simulation"]["stop_time"], key = -back, "simulation.stop_time"
-    expect_error(write(tmp_path_factory.mktemp("range"), dump_toml(doc)), key)
+    expect_error(write(tmp_path_factory.mktemp("range"), tomli_w.dumps(doc)), key)
 
 
 @PROPERTY
@@ -702,9 +702,9 @@ def test_property_the_resolved_form_reads_back_to_the_same_system(
     doc["components"]["source"]["parameters"] = {"level": level}
     doc["record"]["decimation"] = decimation
     folder = tmp_path_factory.mktemp("resolved")
-    master = load_scenario(write(folder, dump_toml(doc)))
+    master = load_scenario(write(folder, tomli_w.dumps(doc)))
     resolved = master.scenario.resolved(master)
-    again = load_scenario(write(folder, dump_toml(resolved), "again.toml"))
+    again = load_scenario(write(folder, tomli_w.dumps(resolved), "again.toml"))
     a, b = master.scenario, again.scenario
     assert (a.step_size, a.stop_time, a.start_time, a.algorithm, a.decimation) == \
         (b.step_size, b.stop_time, b.start_time, b.algorithm, b.decimation)
@@ -713,6 +713,21 @@ def test_property_the_resolved_form_reads_back_to_the_same_system(
     assert b.components["source"].parameters == {"level": level}
     assert b.components["lag"].parameters == {"tau": tau, "gain": 1.0}
     assert again.scenario.resolved(again) == resolved
+
+
+def test_the_resolved_scenario_written_with_a_header_reads_back_equal(tmp_path):
+    doc = base_doc()
+    doc["description"] = 'quotes " and a\ttab'
+    doc["components"]["lag"]["options"]["gain"] = 1.5
+    doc["task"] = {"seed": 3, "randomize_parameters": {"source.level": [1.0, 2.0]}}
+    master = load_scenario(write(tmp_path, tomli_w.dumps(doc)))
+    resolved = master.scenario.resolved(master)
+    text = "# a header comment\n# on two lines\n" + tomli_w.dumps(resolved)
+    assert tomllib.loads(text) == resolved
+    again = load_scenario(write(tmp_path, text, "again.toml"))
+    assert again.scenario.resolved(again) == resolved
+    assert (again.scenario.description, again.scenario.task) == \
+        (master.scenario.description, master.scenario.task)
 
 
 # ---------------------------------------------------------------------- an FMU in a scenario
@@ -911,7 +926,7 @@ def test_overlays_merge_in_order_over_the_resolved_scenario(tmp_path):
     # the resolved form is the merged one: it rebuilds without the overlay files
     master = sc.build()
     resolved = sc.resolved(master)
-    again = read_scenario(write(tmp_path, dump_toml(resolved), "again.toml"))
+    again = read_scenario(write(tmp_path, tomli_w.dumps(resolved), "again.toml"))
     assert again.components["lag"].options == {"tau": 0.125, "gain": 2.0}
     assert read_scenario(path).components["lag"].options == {"tau": 0.25}
     with pytest.raises(ScenarioError, match="none.toml: no such file"):
