@@ -11,6 +11,8 @@ scenario file or a factory returning a ready :class:`cosim.Master`.
 
 from __future__ import annotations
 
+import importlib
+import inspect
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
@@ -21,7 +23,9 @@ import gymnasium as gym
 import numpy as np
 
 from cosim import Causality, ConfigurationError, Master, StepFailed, Variability
-from cosim.scenario import ScenarioError, read_scenario
+from cosim.scenario import Scenario, ScenarioError, read_scenario
+
+from .resources import scenario_path
 
 #: Paper toe numbering 1..4 = RH, RF, LF, LH (diagonal pairs RH+LF and RF+LH).
 TOE_ORDER = ("RH", "RF", "LF", "LH")
@@ -34,7 +38,7 @@ OBSERVABLE = (*OBSERVED, "y", "vy")
 _ANGLES = ("roll", "pitch", "yaw")
 
 #: The 10 deg up-ramp task, shipped with the project.
-DEFAULT_SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "ramp_up_10.toml"
+DEFAULT_SCENARIO = scenario_path("ramp_up_10")
 
 
 def start_count(start_jitter: float, step_size: float) -> int:
@@ -50,7 +54,8 @@ class EnvConfig:
     Parameters
     ----------
     ramp_angle_deg : float
-        Slope of the ramp, deg (positive up); enters the reward and the pitch limit.
+        Slope of the ramp, deg (positive up); enters the reward and the pitch limit. A
+        scenario's plant sets it (:meth:`from_scenario`, :func:`plant_ramp_angle_deg`).
     agent_period : float
         Simulated time each action is held, s.
     time_limit : float
@@ -195,12 +200,110 @@ class EnvConfig:
         except ConfigurationError as exc:
             raise ScenarioError(path, "task", str(exc)) from None
 
+    @classmethod
+    def from_scenario(cls, scenario: Scenario, base: EnvConfig | None = None) -> EnvConfig:
+        """The task of a scenario: its ``[task]`` table and its plant's ramp angle.
+
+        The one way a scenario becomes the env's settings: :class:`LaelapsEnv` without a
+        ``config``, :class:`ScenarioEnvFactory` and the CLI's ``laelaps train`` /
+        ``evaluate`` all use it.
+
+        Parameters
+        ----------
+        scenario : Scenario
+            The scenario as read, overlays and settings applied
+            (:func:`cosim.scenario.read_scenario`).
+        base : EnvConfig, optional
+            Settings the table overrides (its component names say which component is
+            the plant).
+
+        Returns
+        -------
+        EnvConfig
+            :meth:`from_task` of ``scenario.task``, with ``ramp_angle_deg`` (deg) that
+            of the plant component (:func:`plant_ramp_angle_deg`).
+
+        Raises
+        ------
+        ScenarioError
+            As :meth:`from_task`.
+        """
+        cfg = cls.from_task(scenario.task, scenario.path, base)
+        return replace(cfg, ramp_angle_deg=plant_ramp_angle_deg(scenario, cfg.plant))
+
 
 #: The :class:`EnvConfig` fields a scenario's ``[task]`` table may set (the ramp angle
 #: comes from the plant, the component names from the scenario itself).
 TASK_KEYS = ("agent_period", "time_limit", "goal_distance", "max_roll", "max_pitch", "max_yaw",
              "max_lateral", "w_forward", "w_drift", "w_heading", "fall_penalty", "xc_range",
              "yc_range", "start_jitter", "observe", "randomize_parameters")
+
+
+def plant_ramp_angle_deg(scenario: Scenario, component: str = "plant") -> float:
+    """The slope (deg, positive up) a scenario's plant component starts on.
+
+    Each setting is the component's scenario ``options`` entry, else its ``parameters``
+    entry, else its class's constructor default. A ``terrain`` of ``"flat"`` is 0; of
+    ``"ramps"``, the first of ``ramp_angles_deg`` (when given); otherwise (``"ramp"``,
+    or no terrain setting, as for an FMU) ``ramp_angle_deg``, or else the first of
+    ``ramp_angles_deg``, or else 0.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario as read.
+    component : str
+        The plant's component name.
+
+    Returns
+    -------
+    float
+        The angle, deg; 0 for flat ground or a component the scenario does not have.
+    """
+    spec = scenario.components.get(component)
+    if spec is None:
+        return 0.0
+    defaults: dict[str, Any] = {}
+
+    def setting(name: str) -> Any:
+        for table in (spec.options, spec.parameters):
+            if name in table:
+                return table[name]
+        if not defaults and spec.fmu is None:   # imported only when an option is missing
+            defaults.update(_constructor_defaults(spec.type))
+        return defaults.get(name)
+
+    def number(value: Any) -> float | None:
+        ok = _is_kind(value, float) and math.isfinite(value)
+        return float(value) if ok else None
+
+    def first_of_many() -> float | None:
+        angles = setting("ramp_angles_deg")
+        return number(angles[0]) if isinstance(angles, list | tuple) and angles else None
+
+    terrain = setting("terrain")
+    if terrain == "flat":
+        return 0.0
+    if terrain == "ramps" and (angle := first_of_many()) is not None:
+        return angle
+    angle = number(setting("ramp_angle_deg"))
+    if angle is None and terrain != "ramps":
+        angle = first_of_many()
+    return 0.0 if angle is None else angle
+
+
+def _constructor_defaults(type_path: str | None) -> dict[str, Any]:
+    """The keyword defaults of the component class at ``"module:Class"`` (empty when it
+    cannot be imported: building the scenario reports that)."""
+    module_name, _, attr = (type_path or "").partition(":")
+    try:
+        obj: Any = importlib.import_module(module_name)
+        for part in attr.split("."):
+            obj = getattr(obj, part)
+        params = inspect.signature(obj).parameters.values()
+    except Exception:  # noqa: BLE001 - any failure here is the build's to report
+        return {}
+    return {p.name: p.default for p in params if p.default is not p.empty}
 
 
 def _randomize_entries(table: object, path: str | Path
@@ -240,7 +343,9 @@ class LaelapsEnv(gym.Env):
         Returns a ready (not yet initialised) :class:`cosim.Master`; overrides ``scenario``.
     config : EnvConfig, optional
         Task settings; keyword arguments override single fields. Without it, the
-        scenario file's ``[task]`` table (if any) sets them over the defaults.
+        scenario's ``[task]`` table (if any) sets them over the defaults and its plant
+        the ramp angle (:meth:`EnvConfig.from_scenario`); with a ``master_factory``,
+        the defaults.
     randomize : callable, optional
         ``randomize(master, rng)`` called after each reset's restore (initial pose noise,
         payload, ...), with the environment's seeded generator.
@@ -285,9 +390,10 @@ class LaelapsEnv(gym.Env):
             self.master = master_factory()
         else:
             path = Path(scenario) if scenario is not None else DEFAULT_SCENARIO
-            self.master = read_scenario(path, overlays).with_settings(settings or {}).build()
+            read = read_scenario(path, overlays).with_settings(settings or {})
+            self.master = read.build()
             if config is None:
-                config = EnvConfig.from_task(self.master.scenario.task, path)
+                config = EnvConfig.from_scenario(read)
         self.config = replace(config or EnvConfig(), **overrides)
         cfg = self.config
         self.scenario = scenario
@@ -508,8 +614,9 @@ class ScenarioEnvFactory:
     ----------
     scenario : str
         Path of the scenario file.
-    config : EnvConfig
-        Task settings.
+    config : EnvConfig, optional
+        Task settings. None (default): the scenario's own
+        (:meth:`EnvConfig.from_scenario`, with settings and overlays applied).
     settings : tuple of (name, value)
         Component options or parameters changed from the file's (``LaelapsEnv``'s
         ``settings``), as pairs so that the factory stays hashable.
@@ -519,7 +626,7 @@ class ScenarioEnvFactory:
     """
 
     scenario: str
-    config: EnvConfig = field(default_factory=EnvConfig)
+    config: EnvConfig | None = None
     settings: tuple[tuple[str, Any], ...] = ()
     overlays: tuple[str | dict[str, Any], ...] = ()
 

@@ -80,6 +80,7 @@ def _recorder(env: Any) -> Any:
         plant, ctrl = env.config.plant, env.config.controller
         names = [f"{plant}.body.{n}" for n in ("x", "y", "z", "roll", "pitch", "yaw",
                                                "wx", "wy", "wz")]
+        names.append(f"{plant}.*.angle")  # hip and knee motor angles, for animations
         rec = env.master.add_recorder(names + [f"{ctrl}.*.torque"], decimation=10)
         env._evaluation_recorder = rec
     return rec
@@ -123,7 +124,7 @@ def run_episode(env: Any, act: Actor, seed: int, start: int | None = None,
         The start (``reset`` option ``start_steps``, control steps of neutral trotting);
         default: the seeded draw.
     folder : Path, optional
-        Where the recorded signals go, as ``episode-<seed>.npz`` (100 Hz).
+        Where the recorded signals go, as ``episode-<seed>.npz`` and ``.csv`` (100 Hz).
 
     Returns
     -------
@@ -149,6 +150,7 @@ def run_episode(env: Any, act: Actor, seed: int, start: int | None = None,
     a = rec.arrays()
     if folder is not None:
         rec.to_npz(Path(folder) / f"episode-{int(seed)}.npz")
+        rec.to_csv(Path(folder) / f"episode-{int(seed)}.csv")
     torques = [v for k, v in a.items() if k.endswith(".torque")]
 
     def peak(name: str) -> float:

@@ -28,9 +28,9 @@ from pathlib import Path
 from typing import Any
 
 from cosim import ConfigurationError
-from laelaps.cli import CliError, add_preset_options, episodes_arg, overlays_of
+from laelaps.evaluating import run_evaluation
+from laelaps.options import CliError, add_preset_options, episodes_arg, overlays_of
 from laelaps.selection import score
-from laelaps.training import run_evaluation
 
 DRIFT_OK = 0.05  # m, largest |lateral offset| at the end that counts as on target
 

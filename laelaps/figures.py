@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli import CliError, register
+from .options import CliError
 
 
 def _figure(nrows: int = 1, ncols: int = 1, size: tuple[float, float] = (7.0, 4.0)):
@@ -121,15 +121,6 @@ def episode_figures(runs: dict[str, Path], out: Path) -> list[Path]:
     return written
 
 
-def _add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--train", metavar="RUN", action="append", default=[],
-                        help="training run folder (with progress.csv); repeatable")
-    parser.add_argument("--eval", metavar="LABEL=FOLDER", action="append", default=[],
-                        help="evaluation folder from laelaps evaluate, with a legend label")
-    parser.add_argument("--out", metavar="DIR", default="docs/figures",
-                        help="folder for the PNGs (default docs/figures)")
-
-
 def figures_command(args: argparse.Namespace) -> int:
     """Draw every figure the given runs allow; print the output folder last."""
     out = Path(args.out)
@@ -154,7 +145,3 @@ def figures_command(args: argparse.Namespace) -> int:
         print(path)
     print(out.resolve())
     return 0
-
-
-register("figures", "re-make the paper's figures from training and evaluation runs",
-         _add_arguments, "laelaps.figures:figures_command")

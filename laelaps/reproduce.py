@@ -22,7 +22,7 @@ from typing import Any
 
 from cosim.files import write_atomic
 
-from .cli import ROOT, CliError, preset_overlay, register
+from .options import ROOT, CliError, preset_overlay
 
 #: First seed and count of the reported episodes (held out from every selection).
 REPORT_SEEDS = (1000, 20)
@@ -180,18 +180,6 @@ def update_cards(figures: dict[str, dict[str, Any]]) -> list[Path]:
     return written
 
 
-def _add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", metavar="DIR", default="runs/results",
-                        help="folder of the evaluations, tables and figures (default "
-                             "runs/results; entries already there are reused)")
-    parser.add_argument("--workers", type=int, default=2, metavar="N",
-                        help="processes per evaluation (default 2)")
-    parser.add_argument("--only", metavar="TEXT", default=None,
-                        help="run only the entries whose label contains TEXT")
-    parser.add_argument("--cards", action="store_true",
-                        help="also write the figures into policies/*.toml and *.pt")
-
-
 def results_command(args: argparse.Namespace) -> int:
     """Run the plan; write tables.md, results.json and figures; print the folder last."""
     out = Path(args.out)
@@ -222,7 +210,3 @@ def _draw(figures: dict[str, dict[str, Any]], out: Path) -> None:
         if runs:
             (out / task).mkdir(exist_ok=True)
             episode_figures(runs, out / task)
-
-
-register("results", "regenerate docs/results.md's numbers and figures (the evaluation plan)",
-         _add_arguments, "laelaps.reproduce:results_command")

@@ -47,13 +47,10 @@ from typing import Any
 
 from cosim.files import write_atomic
 
-from .cli import (
+from .options import (
     ALL,
     CliError,
-    add_settings_option,
-    episodes_arg,
     overlays_of,
-    register,
     settings_of,
 )
 from .rates import homogeneity, wilson_interval
@@ -63,42 +60,6 @@ SELECTION_DIR = "selection"
 SELECTION_FILE = "selection.json"
 CONFIRM_DIR = "confirm"
 EXACT_DIR = "exact"
-
-
-def _add_select_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("run", metavar="RUN", help="training run folder (kept actors)")
-    parser.add_argument("scenario", metavar="SCENARIO", help="scenario file of the task (TOML)")
-    parser.add_argument("--episodes", type=episodes_arg, default=10, metavar="N|all",
-                        help="episodes per actor (default 10); 'all': one from each start "
-                             "the start jitter can draw, the exact rate")
-    parser.add_argument("--seed", type=int, default=100,
-                        help="seed of the first episode (default 100, apart from the 0-9 "
-                             "that results are reported on)")
-    parser.add_argument("--time-limit", type=float, default=None,
-                        help="episode time limit, s (default: the scenario's [task] "
-                             "time_limit, else 30)")
-    parser.add_argument("--start-jitter", type=float, default=0.21, metavar="S",
-                        help="seeded random start, 0..S s of neutral trotting (default 0.21)")
-    parser.add_argument("--drift-limit", type=float, default=0.05, metavar="M",
-                        help="lateral drift that counts as on target, m (default 0.05)")
-    parser.add_argument("--rank-by", choices=("on-target", "end"), default="on-target",
-                        help="rank first by the ends within the drift limit (on-target, "
-                             "default) or by all ends (end)")
-    parser.add_argument("--from-step", type=int, default=0, metavar="N",
-                        help="only actors kept at step N or later (default 0)")
-    parser.add_argument("--workers", type=int, default=1, metavar="N",
-                        help="evaluate N actors at a time, one process each (default 1)")
-    parser.add_argument("--confirm", type=int, default=0, metavar="K",
-                        help="then run the K first of the ranking on --confirm-episodes "
-                             "fresh seeds and rank them again on those alone (default 0: no "
-                             "second stage)")
-    parser.add_argument("--confirm-episodes", type=episodes_arg, default=50, metavar="M|all",
-                        help="episodes per actor in the second stage (default 50); 'all': "
-                             "every start once, the leaders' exact rates")
-    parser.add_argument("--confirm-seed", type=int, default=None, metavar="S",
-                        help="seed of the second stage's first episode (default: the one "
-                             "after the ranking's seeds)")
-    add_settings_option(parser)
 
 
 def kept_actors(run: Path, from_step: int = 0) -> list[tuple[int, Path]]:
@@ -207,7 +168,7 @@ def select_command(args: argparse.Namespace) -> int:
     """Evaluate the run's kept actors, print and write their ranking."""
     from agent.evaluation import check_fits
 
-    from .training import check_all_starts, check_evaluation_options, scenario_env, start_count
+    from .tasks import check_all_starts, check_evaluation_options, scenario_env, start_count
 
     run = Path(args.run)
     if not run.is_dir():
@@ -329,7 +290,3 @@ def _print_table(rows: list[dict[str, Any]], test: dict[str, Any] | None) -> Non
                    "the counts differ more than chance alone would make them")
         print(f"pooled rate {test['pooled_rate']:.2f}; chi-square test of one rate for all: "
               f"p = {test['p_value']:.2f} ({verdict})")
-
-
-register("select", "rank a run's kept actors on seeded episodes (choose the one to ship)",
-         _add_select_arguments, "laelaps.selection:select_command")

@@ -24,10 +24,7 @@ import exudyn.utilities as eu
 import numpy as np
 
 from .laelaps import ActuatorParameters, LegParameters, LinkParameters
-
-# link frame at zero angle, in the base frame: link x -> base x, link y -> base z,
-# link z -> base -y (the lateral axis, pointing right)
-LINK_TO_BASE = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+from .leg_math import LINK_TO_BASE, rot_z
 
 
 @dataclass(frozen=True)
@@ -89,19 +86,13 @@ def _p3(v2: np.ndarray | tuple[float, float]) -> np.ndarray:
     return np.array([float(v2[0]), float(v2[1]), 0.0])
 
 
-def rot_z(angle: float) -> np.ndarray:
-    """Rotation matrix about z by ``angle`` (rad)."""
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def tendon_force(params: LegParameters, options: LegOptions, symbolic: bool = False):
     """Force law of the tendon, as an Exudyn SpringDamper user function.
 
     Tension (N) as a function of the extension e = length - free length (m) and its rate
     (m/s): zero-force stop below e = 0 (stiffness ``stop_stiffness``), the spring (with
     ``spring_preload``) between 0 and the stroke, and the stop again beyond the stroke;
-    the damping acts throughout::
+    the damping acts throughout (the potential energy: :func:`plant.leg_math.tendon_energy`)::
 
         f = preload + k e + (k_stop - k) min(e, 0) + k_stop max(e - stroke, 0) + d de/dt
 
@@ -123,19 +114,6 @@ def tendon_force(params: LegParameters, options: LegOptions, symbolic: bool = Fa
                 + k_stop * hi(deltaL - stroke, 0.0) + damping * deltaL_t)
 
     return force
-
-
-def tendon_energy(extension: float, params: LegParameters, preload: float,
-                  stop_stiffness: float) -> float:
-    """Potential energy (J) of the tendon law of :func:`tendon_force` at ``extension`` (m),
-    preload and stops included (zero at zero extension)."""
-    e = extension
-    if e < 0.0:
-        return preload * e + 0.5 * stop_stiffness * e * e
-    energy = preload * e + 0.5 * params.spring_stiffness * e * e
-    if e > params.spring_stroke:
-        energy += 0.5 * stop_stiffness * (e - params.spring_stroke) ** 2
-    return energy
 
 
 def symbolic_law(mbs: exu.MainSystem, law) -> object:

@@ -31,16 +31,16 @@ from cosim.errors import StepFailed
 from . import kane
 from .kane import chain_row
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, LinkParameters, leg_forward_kinematics
-from .leg import LINK_TO_BASE, rot_z, tendon_energy
+from .leg_math import LINK_TO_BASE, rot_z, tendon_energy
 from .options import robot_options, with_torque_limits
-from .quadruped import (
+from .terrain import Terrain, make_terrain
+from .variables import (
     body_variables,
     checked_tunables,
     leg_variables,
     local_variables,
     tunable_variables,
 )
-from .terrain import Terrain, make_terrain
 
 
 class MassPart:

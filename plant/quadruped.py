@@ -10,17 +10,25 @@ import exudyn as exu
 import exudyn.utilities as eu
 import numpy as np
 
-from cosim.component import Component, real
+from cosim.component import Component
 from cosim.errors import ConfigurationError, StepFailed
 
 from .actuator import applied_torque
 from .contact import add_sphere_terrain_pairs
 from .engine import IncrementalSolver, SolverOptions, StepError
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, leg_forward_kinematics
-from .leg import LegHandles, LegOptions, build_leg, rot_link, tendon_energy
+from .leg import LegHandles, LegOptions, build_leg, rot_link
+from .leg_math import tendon_energy
 from .options import robot_options, with_torque_limits
 from .readout import BodyFrames
 from .terrain import Terrain, make_terrain
+from .variables import (
+    body_variables,
+    checked_tunables,
+    leg_variables,
+    local_variables,
+    tunable_variables,
+)
 
 OVT = exu.OutputVariableType
 
@@ -37,81 +45,6 @@ def euler_zyx(R: np.ndarray) -> tuple[float, float, float]:
     pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
     roll = math.atan2(R[2, 1], R[2, 2])
     return roll, pitch, yaw
-
-
-def leg_variables(legs: Sequence[str]) -> list:
-    """Per-leg variables (contract names and units), in declaration order."""
-    v = []
-    for leg in legs:
-        for joint in ("hip", "knee"):
-            v.append(real(f"{leg}.{joint}.torque", "input", 0.0, "N.m",
-                          f"{leg} {joint} motor torque command (positive drives the angle +)"))
-    for leg in legs:
-        for joint in ("hip", "knee"):
-            v.append(real(f"{leg}.{joint}.angle", "output", 0.0, "rad",
-                          f"{leg} {joint} motor angle (controller IK convention)"))
-            v.append(real(f"{leg}.{joint}.velocity", "output", 0.0, "rad/s",
-                          f"{leg} {joint} motor speed"))
-        v.append(real(f"{leg}.toe.x", "output", 0.0, "m", f"{leg} toe x in the leg plane"))
-        v.append(real(f"{leg}.toe.y", "output", 0.0, "m", f"{leg} toe y in the leg plane"))
-        v.append(real(f"{leg}.toe.contact_force", "output", 0.0, "N",
-                      f"{leg} normal contact force on the toe"))
-        v.append(real(f"{leg}.spring.extension", "output", 0.0, "m",
-                      f"{leg} tendon spring extension"))
-    return v
-
-
-def local_variables(legs: Sequence[str]) -> list:
-    """Per-leg diagnostics (local causality): applied torques and ankle angle."""
-    v = []
-    for leg in legs:
-        for joint in ("hip", "knee"):
-            v.append(real(f"{leg}.{joint}.torque_applied", "local", 0.0, "N.m",
-                          f"{leg} {joint} torque after saturation and the speed limit"))
-        v.append(real(f"{leg}.ankle.angle", "local", 0.0, "rad",
-                      f"{leg} foot rotation from rest about the ankle (toe forward +)"))
-    return v
-
-
-def tunable_variables(hip: float, knee: float, friction: float) -> list:
-    """The plants' tunable parameters, starting at the given values: the motors' torque
-    saturation (N.m) and the toes' Coulomb friction coefficient. Set in step mode (a
-    per-episode randomisation), they act from the next step."""
-    return [real("hip_torque_limit", "parameter", hip, "N.m",
-                 "hip motors' torque saturation", variability="tunable"),
-            real("knee_torque_limit", "parameter", knee, "N.m",
-                 "knee motors' torque saturation", variability="tunable"),
-            real("friction", "parameter", friction, "",
-                 "toes' Coulomb friction coefficient", variability="tunable")]
-
-
-def checked_tunables(values: np.ndarray, ref: dict[str, int]) -> tuple[np.ndarray, float]:
-    """The (hip, knee) torque limits (N.m) and the friction coefficient held in
-    ``values``; a limit that is not finite > 0, or a friction not finite >= 0, is refused."""
-    limits = values[[ref["hip_torque_limit"], ref["knee_torque_limit"]]]
-    for name, value in zip(("hip_torque_limit", "knee_torque_limit"), limits, strict=True):
-        if not (math.isfinite(value) and value > 0):
-            raise ConfigurationError(f"{name} must be a finite number > 0 N.m, got {value!r}")
-    mu = float(values[ref["friction"]])
-    if not (math.isfinite(mu) and mu >= 0):
-        raise ConfigurationError(f"friction must be a finite number >= 0, got {mu!r}")
-    return limits, mu
-
-
-def body_variables() -> list:
-    """The trunk's outputs (contract names and units)."""
-    v = []
-    for name, unit, what in (("x", "m", "CoM x, world"), ("y", "m", "CoM y, world"),
-                             ("z", "m", "CoM z, world"), ("roll", "rad", "roll (z-y-x)"),
-                             ("pitch", "rad", "pitch (z-y-x)"), ("yaw", "rad", "yaw (z-y-x)"),
-                             ("wx", "rad/s", "angular velocity x, body frame"),
-                             ("wy", "rad/s", "angular velocity y, body frame"),
-                             ("wz", "rad/s", "angular velocity z, body frame"),
-                             ("vx", "m/s", "CoM velocity x, world"),
-                             ("vy", "m/s", "CoM velocity y, world"),
-                             ("vz", "m/s", "CoM velocity z, world")):
-        v.append(real(f"body.{name}", "output", 0.0, unit, f"body {what}"))
-    return v
 
 
 class ExudynLegged(Component):

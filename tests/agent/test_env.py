@@ -297,3 +297,88 @@ def test_the_task_table_s_randomize_table_reads_as_entries():
     cfg = EnvConfig.from_task({"randomize_parameters": {"plant.knee_torque_limit": [42, 50]}},
                               "s.toml")
     assert cfg.randomize_parameters == (("plant.knee_torque_limit", 42.0, 50.0),)
+
+
+# ---------------------------------------------------------------------- the scenario's task
+SHORT = {"agent_period": 0.05, "time_limit": 0.5, "start_jitter": 0.0}
+
+
+def test_a_scenario_s_env_reads_its_plant_s_ramp_angle_and_its_reward_uses_it():
+    """The 15 deg task's env against the 10 deg task's settings on the same plant and step:
+    the same motion, progress measured along each slope (and the pitch limit widened by
+    each angle)."""
+    from agent.env import ScenarioEnvFactory
+    from agent.resources import scenario_path
+    from cosim.scenario import read_scenario
+
+    up_15 = scenario_path("ramp_up_15")
+    env15 = LaelapsEnv(up_15, **SHORT)
+    task_10 = EnvConfig.from_scenario(read_scenario(scenario_path("ramp_up_10")))
+    env10 = LaelapsEnv(up_15, config=task_10, **SHORT)
+    assert env15.config.ramp_angle_deg == 15.0 and env10.config.ramp_angle_deg == 10.0
+    assert env15.config.time_limit == 0.5 and env15.config.observe[-2:] == ("y", "vy")
+    assert ScenarioEnvFactory(str(up_15))().config.ramp_angle_deg == 15.0
+    rewards = {}
+    for angle, env in ((15, env15), (10, env10)):
+        _, start = env.reset(seed=0)
+        _, reward, *_, info = env.step(np.zeros(8))
+        dx, dy = abs(info["x"] - start["x"]), abs(info["y"] - start["y"])
+        assert dx > 1e-4
+        cos = math.cos(math.radians(angle))
+        assert info["distance"] == pytest.approx(dx / cos, rel=1e-12)
+        assert reward == pytest.approx(dx / cos - 2.0 * dy, rel=1e-9, abs=1e-12)
+        assert env._pitch_limit == pytest.approx(env.config.max_pitch + math.radians(angle))
+        rewards[angle] = (reward, dx)
+        env.close()
+    (r15, dx), (r10, dx10) = rewards[15], rewards[10]
+    assert dx10 == dx   # the same plant, start and step
+    assert r15 - r10 == pytest.approx(
+        dx * (1 / math.cos(math.radians(15)) - 1 / math.cos(math.radians(10))), rel=1e-9)
+
+
+@pytest.mark.parametrize("name, angle", [("ramp_up_10", 10.0), ("ramp_down_10", -10.0),
+                                         ("ramp_up_15", 15.0), ("ramp_down_15", -15.0),
+                                         ("flat_trot", 0.0)])
+def test_each_shipped_task_s_config_has_its_plant_s_signed_ramp_angle(name, angle):
+    from agent.resources import scenario_path
+    from cosim.scenario import read_scenario
+
+    for overlays in ((), (scenario_path("plants/minimal"),)):
+        scenario = read_scenario(scenario_path(name), overlays)
+        assert EnvConfig.from_scenario(scenario).ramp_angle_deg == angle
+
+
+def test_a_down_ramp_env_built_without_a_config_has_a_negative_angle():
+    from agent.env import ScenarioEnvFactory
+    from agent.resources import scenario_path
+
+    env = LaelapsEnv(scenario_path("ramp_down_15"), **SHORT)
+    assert env.config.ramp_angle_deg == -15.0
+    assert env._pitch_limit == pytest.approx(env.config.max_pitch + math.radians(15.0))
+    env.close()
+    made = ScenarioEnvFactory(str(scenario_path("ramp_down_10")),
+                              overlays=(str(scenario_path("plants/minimal")),))()
+    assert made.config.ramp_angle_deg == -10.0 and made.config.time_limit == 60.0
+    made.close()
+
+
+@pytest.mark.parametrize("options, angle", [
+    ({"terrain": "flat", "ramp_angle_deg": 10.0}, 0.0),
+    ({"terrain": "ramp", "ramp_angle_deg": -12.5}, -12.5),
+    ({"terrain": "ramp"}, 10.0),                                # the class's default
+    ({"terrain": "ramps", "ramp_angles_deg": [5.0, -10.0]}, 5.0),  # the first slope
+    ({"terrain": "ramps", "ramp_angle_deg": 7.0}, 7.0),         # four ramps of it
+    ({}, 0.0),                                                  # the class's default: flat
+])
+def test_the_plant_s_ramp_angle_follows_its_terrain_options(options, angle):
+    from dataclasses import replace
+
+    from agent.env import plant_ramp_angle_deg
+    from agent.resources import scenario_path
+    from cosim.scenario import read_scenario
+
+    scenario = read_scenario(scenario_path("ramp_up_10"), (scenario_path("plants/minimal"),))
+    plant = replace(scenario.components["plant"], options=options)
+    changed = replace(scenario, components={**scenario.components, "plant": plant})
+    assert plant_ramp_angle_deg(changed, "plant") == angle
+    assert plant_ramp_angle_deg(changed, "nothing") == 0.0

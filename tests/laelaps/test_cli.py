@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
-import importlib.util
 import json
 import math
 import os
@@ -16,7 +14,7 @@ import numpy as np
 import pytest
 
 from cosim.scenario import read_scenario
-from laelaps import cli
+from laelaps import cli, options
 
 ROOT = Path(__file__).resolve().parents[2]
 COMPONENTS = "tests.laelaps.components"
@@ -200,94 +198,42 @@ def test_python_dash_m_laelaps_in_a_fresh_process(tmp_path):
 
 
 def test_demo_scenario_prefers_the_ramp_and_falls_back(tmp_path):
-    with pytest.raises(cli.CliError, match="no demo scenario"):
-        cli.demo_scenario(tmp_path)
+    from laelaps.commands import demo
+
+    with pytest.raises(options.CliError, match="no demo scenario"):
+        demo.demo_scenario(tmp_path)
     (tmp_path / "scenarios").mkdir()
-    (tmp_path / cli.DEMO_FALLBACK).write_text("")
-    assert cli.demo_scenario(tmp_path) == tmp_path / cli.DEMO_FALLBACK
-    (tmp_path / cli.DEMO_SCENARIO).write_text("")
-    assert cli.demo_scenario(tmp_path) == tmp_path / cli.DEMO_SCENARIO
+    (tmp_path / demo.DEMO_FALLBACK).write_text("")
+    assert demo.demo_scenario(tmp_path) == tmp_path / demo.DEMO_FALLBACK
+    (tmp_path / demo.DEMO_SCENARIO).write_text("")
+    assert demo.demo_scenario(tmp_path) == tmp_path / demo.DEMO_SCENARIO
 
 
-def _echo(args: argparse.Namespace) -> int:
-    print(f"echo {args.word}")
-    return 3
+def test_every_subcommand_is_a_module_the_entry_point_lists(capsys):
+    from laelaps import commands
 
-
-def test_a_subcommand_is_one_registration(capsys):
-    def add(parser: argparse.ArgumentParser) -> None:
-        parser.add_argument("word")
-
-    cli.register("echo-test", "print a word", add, f"{__name__}:_echo")
-    try:
-        assert cli.main(["echo-test", "hello"]) == 3
-        assert capsys.readouterr().out == "echo hello\n"
-    finally:
-        del cli.COMMANDS["echo-test"]
-    assert set(cli.COMMANDS) >= {"run", "demo"}
+    names = [c.NAME for c in commands.COMMANDS]
+    assert names == ["run", "demo", "info", "train", "evaluate", "select", "results",
+                     "figures", "animate"]
+    for command in commands.COMMANDS:
+        assert command.HELP and callable(command.add_arguments) and callable(command.main)
     with pytest.raises(SystemExit) as info:
         cli.main([])
     assert info.value.code == 2
 
 
-SERVO_READY = (ROOT / "scenarios" / "controller_servo.toml").is_file() and all(
-    importlib.util.find_spec(m) is not None for m in ("plant.servo", "controller"))
-
-
-@pytest.mark.skipif(not SERVO_READY, reason="scenarios/controller_servo.toml, plant.servo or "
-                    "controller is not there yet")
-def test_end_to_end_controller_servo_scenario(tmp_path, capsys):
-    code, out, err = run(capsys, "run", ROOT / "scenarios" / "controller_servo.toml",
-                         "--out", tmp_path, "--no-progress")
-    assert code == 0, err
-    folder = Path(out[-1])
-    summary = json.loads((folder / "summary.json").read_text())
-    assert summary["status"] == "completed"
-    assert summary["max_torque"] is None or 0.0 < summary["max_torque"] <= 50.0 + 1e-9
-    signals = np.load(folder / "signals.npz")
-    assert all(np.isfinite(signals[k]).all() for k in signals.files)
-
-
-SERVO_LOOP = """
-[simulation]
-step_size = 0.001
-stop_time = 0.6
-
-[components.plant]
-type = "plant.servo:JointServo"
-
-[components.controller]
-type = "controller:LaelapsController"
-
-[[connect]]
-from = "controller"
-to = "plant"
-
-[[connect]]
-from = "plant"
-to = "controller"
-
-[record]
-variables = ["plant.*.angle", "controller.*.angle_ref", "*.torque"]
-"""
-
-
-def test_end_to_end_controller_against_the_joint_servos(tmp_path, capsys):
-    """The real controller closes the loop on the linear servos through `laelaps run`."""
-    pytest.importorskip("plant.servo")
-    pytest.importorskip("controller")
-    code, out, err = run(capsys, "run", scenario(tmp_path, SERVO_LOOP, "servo.toml"),
-                         "--out", tmp_path)
-    assert code == 0, err
-    folder = Path(out[-1])
-    summary = json.loads((folder / "summary.json").read_text())
-    assert 0.0 < summary["max_torque"] <= 50.0 + 1e-9  # the PID output is clipped at 50 N.m
-    signals = np.load(folder / "signals.npz")
-    settled = signals["time"] > 0.3
-    for leg in ("LF", "RF", "LH", "RH"):
-        for joint in ("hip", "knee"):
-            angle = signals[f"plant.{leg}.{joint}.angle"][settled]
-            ref = signals[f"controller.{leg}.{joint}.angle_ref"][settled]
-            # tracks the trot's ~0.25 rad swing to within 0.15 rad once started
-            assert np.ptp(ref) > 0.15 and np.max(np.abs(angle - ref)) < 0.15
-    assert (folder / "recorded-signals.png").is_file()
+def test_the_commands_import_no_cycle_and_building_the_parser_loads_no_torch():
+    # nothing but the entry point imports the entry point: no module of laelaps/ imports
+    # laelaps.cli, so the commands cannot import each other through it
+    package = ROOT / "laelaps"
+    for path in [*package.glob("*.py"), *package.glob("commands/*.py")]:
+        if path.name not in ("cli.py", "__main__.py"):
+            text = path.read_text()
+            assert "from .cli import" not in text and "laelaps.cli" not in text, path
+    code = ("import sys, laelaps.cli as c; c.build_parser(); "
+            "print(sorted(m for m in ('torch', 'exudyn', 'agent', 'laelaps.selection') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"

@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 
 from cosim.scenario import ScenarioError, compose_scenario, read_scenario
-from laelaps import cli
-from laelaps.training import scenario_env
+from laelaps import cli, options
+from laelaps.tasks import scenario_env
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -46,7 +46,7 @@ def task(tmp_path: Path) -> Path:
 
 
 def overlays(*argv: str) -> tuple:
-    return cli.overlays_of(cli.build_parser().parse_args([str(a) for a in argv]))
+    return options.overlays_of(cli.build_parser().parse_args([str(a) for a in argv]))
 
 
 def test_plant_minimal_builds_a_minimal_plant_on_the_tasks_ramp(task):
@@ -72,12 +72,12 @@ def test_plant_minimal_builds_a_minimal_plant_on_the_tasks_ramp(task):
 
 
 def test_presets_name_their_files_and_every_command_takes_them(task):
-    assert cli.preset_names("plant") == ["exudyn", "exudyn-full", "minimal"]
-    assert cli.preset_names("controller") == ["printed"]
+    assert options.preset_names("plant") == ["exudyn", "exudyn-full", "minimal"]
+    assert options.preset_names("controller") == ["printed"]
     for kind, name in (("plant", "exudyn"), ("plant", "exudyn-full"), ("plant", "minimal"),
                        ("controller", "printed")):
-        path = Path(cli.preset_overlay(kind, name))
-        assert path == ROOT / cli.PRESETS[kind] / f"{name}.toml" and path.is_file()
+        path = Path(options.preset_overlay(kind, name))
+        assert path == ROOT / options.PRESETS[kind] / f"{name}.toml" and path.is_file()
         assert list(compose_scenario(task, [path])["components"]) == ["plant", "controller"]
     full = compose_scenario(task, overlays("evaluate", "baseline", task, "--plant",
                                            "exudyn-full", "--controller", "printed"))
@@ -87,7 +87,8 @@ def test_presets_name_their_files_and_every_command_takes_them(task):
     for argv in (["run", task], ["train", task], ["evaluate", "baseline", task],
                  ["select", "RUN", task]):
         assert overlays(*argv, "--plant", "minimal", "--controller", "printed") == (
-            cli.preset_overlay("plant", "minimal"), cli.preset_overlay("controller", "printed"))
+            options.preset_overlay("plant", "minimal"),
+            options.preset_overlay("controller", "printed"))
         assert overlays(*argv) == ()
 
 
@@ -97,17 +98,17 @@ def test_an_unknown_preset_is_one_line_listing_the_names(task, capsys):
     assert code == cli.EXIT_ERROR and err.count("\n") == 1
     assert err.startswith("laelaps: error: --plant nosuch: no such preset; expected one of: "
                           "exudyn, exudyn-full, minimal")
-    with pytest.raises(cli.CliError, match="--controller fast: no such preset; expected one "
+    with pytest.raises(options.CliError, match="--controller fast: no such preset; expected one "
                                            "of: printed"):
-        cli.preset_overlay("controller", "fast")
-    with pytest.raises(cli.CliError, match="--plant none.toml: no such file"):
-        cli.preset_overlay("plant", "none.toml")
+        options.preset_overlay("controller", "fast")
+    with pytest.raises(options.CliError, match="--plant none.toml: no such file"):
+        options.preset_overlay("plant", "none.toml")
 
 
 def test_a_plant_fmu_replaces_the_plant_and_keeps_the_connections(task, tmp_path):
     fmu = tmp_path / "plant.fmu"
     fmu.write_bytes(b"")
-    overlay = cli.preset_overlay("plant", str(fmu))
+    overlay = options.preset_overlay("plant", str(fmu))
     assert overlay == {"components": {"plant": {"fmu": str(fmu.resolve())}}}
     data = compose_scenario(task, [overlay])
     assert data["components"]["plant"] == {"fmu": str(fmu.resolve())}
@@ -119,7 +120,7 @@ def test_an_option_the_swapped_plant_does_not_take_names_both_files(tmp_path):
     minimal_task = tmp_path / "minimal.toml"
     minimal_task.write_text(TASK.replace('"plant:LaelapsPlant"', '"plant:MinimalPlant"')
                             .replace("reduced = true", "rolling_toes = true"))
-    scenario = read_scenario(minimal_task, [cli.preset_overlay("plant", "exudyn")])
+    scenario = read_scenario(minimal_task, [options.preset_overlay("plant", "exudyn")])
     with pytest.raises(ScenarioError) as info:
         scenario.build()
     msg = str(info.value)
@@ -130,7 +131,7 @@ def test_an_option_the_swapped_plant_does_not_take_names_both_files(tmp_path):
 
 def test_the_env_factory_reads_the_overlays_in_its_workers(task, monkeypatch, tmp_path):
     monkeypatch.chdir(tmp_path)
-    relative = os.path.relpath(cli.preset_overlay("plant", "minimal"), tmp_path)
+    relative = os.path.relpath(options.preset_overlay("plant", "minimal"), tmp_path)
     scenario, env_fn = scenario_env(task, None, None, {"plant.internal_step": 0.0005},
                                     [relative])
     assert scenario.components["plant"].type == "plant:MinimalPlant"

@@ -87,17 +87,17 @@ def test_demo_runs_the_shipped_policy_when_there_is_one(tmp_path, capsys, monkey
 
     from agent.checkpoint import export_policy
     from agent.ddpg import Actor
-    from laelaps import cli
+    from laelaps.commands import demo
 
     root = tmp_path / "root"
     (root / "policies").mkdir(parents=True)
     (root / "scenarios").mkdir()
-    shutil.copy(ROOT / cli.DEMO_TASK, root / cli.DEMO_TASK)
+    shutil.copy(ROOT / demo.DEMO_TASK, root / demo.DEMO_TASK)
     shutil.copytree(ROOT / "scenarios" / "plants", root / "scenarios" / "plants")
     torch.manual_seed(0)
-    export_policy(Actor(8, 8, (16, 16)), root / cli.DEMO_POLICY)
-    monkeypatch.setattr(cli, "ROOT", root)
-    monkeypatch.setattr(cli, "DEMO_TIME_LIMIT", 1.0)
+    export_policy(Actor(8, 8, (16, 16)), root / demo.DEMO_POLICY)
+    monkeypatch.setattr(demo, "ROOT", root)
+    monkeypatch.setattr(demo, "DEMO_TIME_LIMIT", 1.0)
     assert main(["demo", "--plant", "minimal", "--out", str(tmp_path / "out")]) == 0
     out = capsys.readouterr().out
     folder = Path(out.strip().splitlines()[-1])

@@ -1,0 +1,13 @@
+"""The ``laelaps`` subcommands, one module each, in the order ``laelaps --help`` lists them.
+
+A command module has ``NAME``, ``HELP``, ``add_arguments(parser)`` and ``main(args) ->
+int``; it imports its heavy parts inside ``main``. The entry point
+(``laelaps/cli.py``) imports this list and nothing else.
+"""
+
+from __future__ import annotations
+
+from . import animate, demo, evaluate, figures, info, results, run, select, train
+
+#: Every subcommand module, as ``laelaps --help`` lists them.
+COMMANDS = (run, demo, info, train, evaluate, select, results, figures, animate)

@@ -1,0 +1,162 @@
+"""Pieces the ``laelaps`` commands share: the one-line error, and the options that several
+commands take (``--episodes``, ``--set``, ``--plant``, ``--controller``, ``--out``).
+
+Imports nothing heavy (no torch, no Exudyn), so building the parser stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent  # the repository / package root
+DEFAULT_OUT = "runs"
+
+PRESETS = {"plant": "scenarios/plants", "controller": "scenarios/controllers"}
+"""Where ``--plant NAME`` and ``--controller NAME`` find ``NAME.toml``, under ROOT."""
+
+
+class CliError(Exception):
+    """An expected failure of a command, reported as one line without a traceback."""
+
+
+#: ``--episodes all``: one episode from each start the task's start jitter can draw.
+ALL = "all"
+
+
+def episodes_arg(text: str) -> int | str:
+    """``--episodes``: a whole number, or ``all`` (one episode from each distinct start)."""
+    if text.strip().lower() == ALL:
+        return ALL
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected a whole number or 'all', got {text!r}") from None
+
+
+def setting_arg(text: str) -> tuple[str, Any]:
+    """``--set COMPONENT.NAME=VALUE``: the name and the value (read as TOML, else a string)."""
+    from cosim.errors import ConfigurationError
+    from cosim.scenario import parse_setting
+
+    try:
+        return parse_setting(text)
+    except ConfigurationError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_settings_option(parser: argparse.ArgumentParser) -> None:
+    """``--set``, repeatable: change a scenario component's option or parameter."""
+    parser.add_argument("--set", dest="settings", action="append", type=setting_arg,
+                        default=[], metavar="COMPONENT.NAME=VALUE",
+                        help="change one option (a constructor keyword) or parameter of a "
+                             "scenario component, repeatable: e.g. plant.rolling_toes=true, "
+                             "controller.pid.d=20")
+    add_preset_options(parser)
+
+
+def add_preset_options(parser: argparse.ArgumentParser) -> None:
+    """``--plant`` and ``--controller``: swap a scenario's plant or controller."""
+    plants = ", ".join(preset_names("plant")) or "none"
+    controllers = ", ".join(preset_names("controller")) or "none"
+    parser.add_argument("--plant", metavar="NAME|FILE.toml|FILE.fmu", default=None,
+                        help=f"swap the scenario's plant: a preset of scenarios/plants ({plants}), "
+                             "an overlay file merged key by key (the task's terrain options "
+                             "stay), or an FMU that replaces the plant component wholly")
+    parser.add_argument("--controller", metavar="NAME|FILE.toml", default=None,
+                        help="change the scenario's controller: a preset of "
+                             f"scenarios/controllers ({controllers}) or an overlay file, "
+                             "merged key by key")
+
+
+def preset_names(kind: str, root: Path = ROOT) -> list[str]:
+    """The preset names of ``kind`` (``"plant"`` or ``"controller"``), sorted."""
+    return sorted(p.stem for p in (root / PRESETS[kind]).glob("*.toml"))
+
+
+def preset_overlay(kind: str, name: str, root: Path = ROOT) -> str | dict[str, Any]:
+    """The overlay that ``--plant NAME`` or ``--controller NAME`` stands for.
+
+    Parameters
+    ----------
+    kind : {"plant", "controller"}
+        The component the overlay changes (its name in the scenario).
+    name : str
+        A preset name (``root/scenarios/plants/NAME.toml``), an overlay file
+        ``FILE.toml`` or an FMU ``FILE.fmu``.
+    root : Path
+        The project folder holding the presets.
+
+    Returns
+    -------
+    str or dict
+        The absolute path of the overlay file, or for an FMU the table
+        ``{"components": {kind: {"fmu": absolute path}}}``, which replaces the component
+        wholly (its connections stay those of the scenario).
+
+    Raises
+    ------
+    CliError
+        For an unknown preset name (listing the known ones) or a missing file.
+    """
+    option = f"--{kind}"
+    text = name.strip()
+    suffix = Path(text).suffix.lower()
+    if suffix in (".toml", ".fmu") or "/" in text or "\\" in text:
+        path = Path(text).expanduser()
+        if not path.is_file():
+            raise CliError(f"{option} {name}: no such file; expected a preset name or an "
+                           "existing .toml overlay or .fmu file")
+        if suffix == ".fmu":
+            return {"components": {kind: {"fmu": str(path.resolve())}}}
+        return str(path.resolve())
+    names = preset_names(kind, root)
+    if text not in names:
+        raise CliError(f"{option} {name}: no such preset; expected one of: "
+                       f"{', '.join(names) or '(none)'} (files in {root / PRESETS[kind]}), "
+                       "or a FILE.toml or FILE.fmu")
+    return str((root / PRESETS[kind] / f"{text}.toml").resolve())
+
+
+def overlays_of(args: argparse.Namespace) -> tuple[str | dict[str, Any], ...]:
+    """The overlays of ``--plant`` and ``--controller`` (in that order), for
+    :func:`cosim.scenario.read_scenario`."""
+    return tuple(preset_overlay(kind, value) for kind in ("plant", "controller")
+                 if (value := getattr(args, kind, None)) is not None)
+
+
+def settings_of(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``--set`` pairs as a dict; a name given twice is refused."""
+    out: dict[str, Any] = {}
+    for name, value in getattr(args, "settings", []) or []:
+        if name in out:
+            raise CliError(f"--set {name}: given twice ({out[name]!r} and {value!r})")
+        out[name] = value
+    return out
+
+
+def seconds_arg(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    return value
+
+
+def add_run_options(parser: argparse.ArgumentParser) -> None:
+    """Options shared by ``run`` and ``demo``."""
+    parser.add_argument("--out", metavar="DIR", default=DEFAULT_OUT,
+                        help=f"folder that receives the result folder (default: {DEFAULT_OUT}/)")
+    parser.add_argument("--stop-time", metavar="T", type=seconds_arg, default=None,
+                        help="stop at T s instead of the scenario's stop_time")
+    parser.add_argument("--no-progress", action="store_true",
+                        help="never show the progress bar")
+
+
+
+
+def one_line(text: str) -> str:
+    """``text`` with its whitespace runs (newlines too) as single spaces."""
+    return " ".join(text.split())
