@@ -19,6 +19,7 @@ not kept: the card's text lives in its ``summary`` and ``notes`` fields).
 
 from __future__ import annotations
 
+import json
 import os
 import tomllib
 from collections.abc import Mapping, Sequence
@@ -176,7 +177,11 @@ def embed_card(policy_path: str | os.PathLike, card: PolicyCard) -> Path:
     if tuple(policy.metadata.get("observation", card.observation)) != card.observation:
         raise CardError(f"card {card.name}: observation {', '.join(card.observation)} is "
                         f"not the policy's {', '.join(policy.metadata['observation'])}")
+    # plain JSON types only: a policy file is read with torch.load(weights_only=True),
+    # which refuses numpy scalars and other objects
     metadata = dict(policy.metadata) | {"observation": list(card.observation),
                                         "agent_period": card.agent_period,
-                                        "card": card.to_dict()}
-    return export_policy(policy.actor, policy_path, metadata)
+                                        "card": json.loads(json.dumps(card.to_dict()))}
+    path = export_policy(policy.actor, policy_path, metadata)
+    load_policy(path)   # refuse now, not at the next load
+    return path

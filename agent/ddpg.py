@@ -16,8 +16,8 @@ One reading of this file shows the whole algorithm:
    - actor: minimise ``-Q(s, mu(s))``;
    - targets: ``theta' <- tau * theta + (1 - tau) * theta'`` (:func:`soft_update`).
 
-Every setting is a field of :class:`DDPGConfig`, whose defaults are the paper's and its
-reference implementation's (https://github.com/mastns/Laelaps2_DDPG).
+Every setting is a field of :class:`agent.config.DDPGConfig`, whose defaults are the
+paper's and its reference implementation's (https://github.com/mastns/Laelaps2_DDPG).
 All randomness (network initialisation, noise, replay sampling) comes from the seed, so
 a run is reproducible bit for bit on one CPU thread.
 """
@@ -25,7 +25,6 @@ a run is reproducible bit for bit on one CPU thread.
 from __future__ import annotations
 
 import copy
-from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import numpy as np
@@ -34,125 +33,7 @@ from torch import nn
 
 from cosim.errors import ConfigurationError
 
-NOISE_KINDS = ("ou", "gaussian")
-WARMUP_ACTIONS = ("policy", "uniform")
-
-
-@dataclass(frozen=True)
-class DDPGConfig:
-    """Settings of the algorithm; the defaults are the paper's.
-
-    Parameters
-    ----------
-    hidden : tuple of int
-        Sizes of the two hidden layers of actor and critic (500, 400).
-    actor_lr, critic_lr : float
-        Adam learning rates (1e-4 both).
-    gamma : float
-        Discount factor per agent step (0.99).
-    batch_size : int
-        Transitions per gradient step (128).
-    buffer_size : int
-        Replay capacity in transitions (10 000); the oldest are overwritten.
-    warmup : int
-        Transitions stored before the first gradient step (300).
-    tau : float
-        Soft target update rate (0.001).
-    noise : str
-        ``"ou"`` (Ornstein-Uhlenbeck, the paper's) or ``"gaussian"`` (uncorrelated).
-    ou_theta, ou_sigma, ou_mu : float
-        Mean reversion rate, scale and mean of the OU process, in action units
-        (0.15, 0.2, 0.0); for ``"gaussian"`` the standard deviation is ``ou_sigma``.
-    ou_dt : float
-        Time increment of the discretised OU process (1.0, i.e. per agent step).
-    warmup_actions : str
-        What is done during the warm-up: ``"policy"`` (the noisy actor, as the reference
-        implementation) or ``"uniform"`` (uniform random actions in [-1, 1]).
-    updates_per_step : int
-        Gradient steps per environment step (1).
-    actor_delay : int
-        Gradient steps of the critic alone before the actor's first step (0, the paper's).
-        For training that starts from a trained actor: the new critic is fitted to that
-        actor's transitions before its gradient may move the actor.
-    seed : int
-        Seed of the network initialisation, the noise and the replay sampling.
-    """
-
-    hidden: tuple[int, int] = (500, 400)
-    actor_lr: float = 1e-4
-    critic_lr: float = 1e-4
-    gamma: float = 0.99
-    batch_size: int = 128
-    buffer_size: int = 10_000
-    warmup: int = 300
-    tau: float = 0.001
-    noise: str = "ou"
-    ou_theta: float = 0.15
-    ou_sigma: float = 0.2
-    ou_mu: float = 0.0
-    ou_dt: float = 1.0
-    warmup_actions: str = "policy"
-    updates_per_step: int = 1
-    actor_delay: int = 0
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
-        if len(self.hidden) != 2 or min(self.hidden) < 1:
-            raise ConfigurationError(
-                f"DDPGConfig.hidden must be two positive layer sizes, got {self.hidden}"
-            )
-        for name in ("actor_lr", "critic_lr", "tau", "ou_dt"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ConfigurationError(f"DDPGConfig.{name} must be > 0, got {value}")
-        if not 0.0 < self.tau <= 1.0:
-            raise ConfigurationError(f"DDPGConfig.tau must be in (0, 1], got {self.tau}")
-        if not 0.0 <= self.gamma <= 1.0:
-            raise ConfigurationError(f"DDPGConfig.gamma must be in [0, 1], got {self.gamma}")
-        for name in ("batch_size", "buffer_size", "updates_per_step"):
-            if int(getattr(self, name)) < 1:
-                raise ConfigurationError(
-                    f"DDPGConfig.{name} must be >= 1, got {getattr(self, name)}"
-                )
-        if int(self.actor_delay) < 0:
-            raise ConfigurationError(
-                f"DDPGConfig.actor_delay must be >= 0, got {self.actor_delay}")
-        if self.batch_size > self.buffer_size:
-            raise ConfigurationError(
-                f"DDPGConfig.batch_size {self.batch_size} exceeds buffer_size {self.buffer_size}"
-            )
-        if not 0 <= self.warmup <= self.buffer_size:
-            raise ConfigurationError(
-                f"DDPGConfig.warmup must be in [0, buffer_size={self.buffer_size}], "
-                f"got {self.warmup}"
-            )
-        if self.ou_sigma < 0 or self.ou_theta < 0:
-            raise ConfigurationError("DDPGConfig.ou_sigma and ou_theta must be >= 0")
-        if self.noise not in NOISE_KINDS:
-            raise ConfigurationError(
-                f"DDPGConfig.noise must be one of {NOISE_KINDS}, got {self.noise!r}"
-            )
-        if self.warmup_actions not in WARMUP_ACTIONS:
-            raise ConfigurationError(
-                f"DDPGConfig.warmup_actions must be one of {WARMUP_ACTIONS}, "
-                f"got {self.warmup_actions!r}"
-            )
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain-type dictionary (lists for tuples), for JSON and checkpoints."""
-        d = asdict(self)
-        d["hidden"] = list(self.hidden)
-        return d
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> DDPGConfig:
-        """Inverse of :meth:`to_dict`; unknown keys raise a clear error."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise ConfigurationError(f"DDPGConfig has no setting(s) {unknown}")
-        return cls(**d)
+from .config import DDPGConfig
 
 
 # ---------------------------------------------------------------------------- networks

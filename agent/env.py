@@ -26,6 +26,7 @@ from cosim import Causality, ConfigurationError, Master, StepFailed, Variability
 from cosim.scenario import Scenario, ScenarioError, read_scenario
 
 from .resources import scenario_path
+from .task import lateral_offset, slope_distance
 
 #: Paper toe numbering 1..4 = RH, RF, LF, LH (diagonal pairs RH+LF and RF+LH).
 TOE_ORDER = ("RH", "RF", "LF", "LH")
@@ -424,7 +425,7 @@ class LaelapsEnv(gym.Env):
         big = np.float32(np.finfo(np.float32).max)
         bound = np.where(self._obs_angles, np.float32(math.pi), big).astype(np.float32)
         self.observation_space = gym.spaces.Box(-bound, bound, dtype=np.float32)
-        self._cos_ramp = math.cos(math.radians(cfg.ramp_angle_deg))
+        self._ramp = math.radians(cfg.ramp_angle_deg)
         self._pitch_limit = cfg.max_pitch + abs(math.radians(cfg.ramp_angle_deg))
         self._steps_per_action = max(1, round(cfg.agent_period / m.step_size))
         self._start_steps = 0
@@ -567,8 +568,8 @@ class LaelapsEnv(gym.Env):
             failure = str(exc)
         x, y = self._position()
         roll, pitch, yaw = (m.get(n) for n in self._angle_names)
-        progress = abs(x - self._x0) / self._cos_ramp
-        drift = abs(y - self._y0)
+        progress = abs(slope_distance(x - self._x0, self._ramp))
+        drift = abs(lateral_offset(y, self._y0))
         heading = abs(yaw)
         reward = (cfg.w_forward * (progress - self._progress) - cfg.w_drift * (drift - self._drift)
                   - cfg.w_heading * (heading - self._heading))

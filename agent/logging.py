@@ -1,4 +1,6 @@
-"""Training logs: a CSV file, TensorBoard scalars and a progress bar on stderr.
+"""Training logs: a CSV file and TensorBoard scalars.
+
+The progress shown on stderr is :class:`agent.progress.StepProgress`.
 
 The CSV (``progress.csv``) has one row per finished training episode and one per
 evaluation, with the columns :data:`CSV_COLUMNS` (blank where a row has no value):
@@ -18,10 +20,8 @@ import csv
 import io
 import math
 import os
-import sys
-import time
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 from .checkpoint import atomic_write_bytes
 
@@ -121,46 +121,3 @@ def read_csv(path: str | os.PathLike) -> dict[str, list[float]]:
         rows = list(csv.DictReader(f))
     return {c: [float(r[c]) if r[c] != "" else math.nan for r in rows] for c in CSV_COLUMNS}
 
-
-class ProgressBar:
-    """A one-line progress bar on stderr: steps, rate, last episode and evaluation reward.
-
-    Parameters
-    ----------
-    total : int
-        Agent steps of the whole run.
-    stream : file, optional
-        Where to draw (default ``sys.stderr``).
-    enabled : bool, optional
-        Default: only when ``stream`` is a terminal.
-    min_interval : float
-        Seconds between redraws (0.5).
-    """
-
-    def __init__(self, total: int, stream: IO[str] | None = None, enabled: bool | None = None,
-                 min_interval: float = 0.5, width: int = 24) -> None:
-        self.total, self.stream = max(int(total), 1), stream or sys.stderr
-        self.enabled = self.stream.isatty() if enabled is None else enabled
-        self.min_interval, self.width = min_interval, width
-        self._last = -math.inf
-        self.fields: dict[str, float] = {}
-
-    def update(self, step: int, force: bool = False, **fields: float | None) -> None:
-        """Record ``fields`` (e.g. ``eval_reward=...``) and redraw at most every interval."""
-        self.fields.update({k: v for k, v in fields.items() if v is not None})
-        now = time.monotonic()
-        if not self.enabled or (not force and now - self._last < self.min_interval):
-            return
-        self._last = now
-        done = min(step / self.total, 1.0)
-        n = int(round(done * self.width))
-        text = " ".join(f"{k} {v:.4g}" for k, v in self.fields.items())
-        self.stream.write(f"\r[{'#' * n}{'.' * (self.width - n)}] {step}/{self.total} {text}"
-                          "\033[K")
-        self.stream.flush()
-
-    def close(self) -> None:
-        """End the line."""
-        if self.enabled:
-            self.stream.write("\n")
-            self.stream.flush()

@@ -32,7 +32,7 @@ import random
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -51,9 +51,11 @@ from .checkpoint import (
     load_policy,
     save_checkpoint,
 )
-from .ddpg import DDPG, DDPGConfig
-from .logging import ProgressBar, RunLogger
+from .config import TrainConfig
+from .ddpg import DDPG
+from .logging import RunLogger
 from .parallel import EvalResult, EvalWorker, SerialEvaluator, actor_weights
+from .progress import StepProgress
 from .warmstart import start_from_checkpoint, start_from_policy
 
 BEST_ACTOR_NAME = "actor_best.pt"
@@ -63,91 +65,6 @@ ENV_STATE_LIMIT_BYTES = 32 * 2**20
 CHECKPOINT_KEYS = ("kind", "agent", "loop", "config", "rng", "env", "env_rng")
 
 EnvFactory = Callable[[], gym.Env]
-
-
-@dataclass(frozen=True)
-class TrainConfig:
-    """Settings of the training loop (the algorithm's are in ``ddpg``).
-
-    Parameters
-    ----------
-    total_steps : int
-        Agent steps to train for (5000: the paper converged after about 2500 up the
-        ramp and 4000 down it).
-    eval_interval : int
-        Agent steps between evaluations and checkpoints (500, as the paper).
-    eval_episodes : int
-        Deterministic episodes per evaluation (2, as the paper).
-    eval_seed : int
-        Seed of the first evaluation episode; episode ``i`` uses ``eval_seed + i`` at
-        every evaluation, so evaluations compare policies on the same starts.
-    parallel_eval : bool
-        Evaluate in a second process while training continues (default True). Needs a
-        picklable ``env_fn``; the training itself is identical either way.
-    progress : bool or None
-        Progress bar on stderr; ``None``: only when stderr is a terminal.
-    tensorboard : bool
-        Write TensorBoard scalars besides the CSV.
-    save_env_state : bool
-        Try to pickle the training env into checkpoints, for a bit-exact resume
-        mid-episode (skipped silently when the env cannot be pickled or exceeds 32 MiB).
-    keep_actors : bool
-        Also keep the actor of every evaluation, as ``actor_step_NNNNNN.pt`` (step number),
-        to choose the shipped policy afterwards on more episodes than the evaluations ran.
-    init_policy : str or None
-        Policy file (``laelaps evaluate``'s format) whose weights the actor and its
-        target start from, instead of a random initialisation: training that refines a
-        trained actor (pair it with ``ddpg.actor_delay``). Hidden and action sizes must
-        match; a policy that observes fewer values than the env (by name) gets
-        zero-weight inputs for the others (:mod:`agent.warmstart`).
-    init_checkpoint : str or None
-        Training checkpoint (or a run folder holding one) whose actor, critic and targets
-        the networks start from; the replay buffer, optimisers, noise and counters start
-        fresh. For a task that differs from the checkpoint's (another reward, more
-        observed values, which get zero-weight inputs as with ``init_policy``). Given
-        with ``init_policy``: the critic and its target from the checkpoint, the actor
-        and its target from the policy (refine a chosen actor of a run with that run's
-        trained critic).
-    ddpg : DDPGConfig
-        The algorithm's settings (the paper's defaults).
-    """
-
-    total_steps: int = 5_000
-    eval_interval: int = 500
-    eval_episodes: int = 2
-    eval_seed: int = 1_000_000
-    parallel_eval: bool = True
-    progress: bool | None = None
-    tensorboard: bool = True
-    save_env_state: bool = True
-    keep_actors: bool = False
-    init_policy: str | None = None
-    init_checkpoint: str | None = None
-    ddpg: DDPGConfig = field(default_factory=DDPGConfig)
-
-    def __post_init__(self) -> None:
-        if isinstance(self.ddpg, dict):
-            object.__setattr__(self, "ddpg", DDPGConfig.from_dict(self.ddpg))
-        for name in ("total_steps", "eval_interval", "eval_episodes"):
-            if int(getattr(self, name)) < 1:
-                raise ConfigurationError(
-                    f"TrainConfig.{name} must be >= 1, got {getattr(self, name)}"
-                )
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain-type dictionary, for JSON and checkpoints."""
-        d = asdict(self)
-        d["ddpg"] = self.ddpg.to_dict()
-        return d
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> TrainConfig:
-        """Inverse of :meth:`to_dict`; unknown keys raise a clear error."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise ConfigurationError(f"TrainConfig has no setting(s) {unknown}")
-        return cls(**d)
 
 
 #: Settings that may differ between a run and its resumption (``ddpg.ou_sigma``: less
@@ -413,7 +330,7 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
                               seeds)
     logger = RunLogger(out, resume_step=loop.step if payload else 0,
                        tensorboard=config.tensorboard)
-    bar = ProgressBar(config.total_steps, enabled=config.progress)
+    bar = StepProgress(config.total_steps, enabled=config.progress, initial=loop.step)
     finished: list[EvalResult] = []
     sums = np.zeros(3)
     n_updates, window_steps = 0, 0

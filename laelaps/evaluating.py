@@ -67,9 +67,9 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int | str, s
     the report). Seeded episodes draw their starts with replacement, and repeat some.
     """
     from agent.evaluation import check_fits, evaluate_policy, policy_label
+    from agent.progress import episode_progress
 
     from .figures import episode_figures
-    from .progress import episode_progress
     from .results import make_run_folder
 
     everyone = episodes == ALL

@@ -1,7 +1,8 @@
 """Pieces the ``laelaps`` commands share: the one-line error, and the options that several
 commands take (``--episodes``, ``--set``, ``--plant``, ``--controller``, ``--out``).
 
-Imports nothing heavy (no torch, no Exudyn), so building the parser stays fast.
+Imports nothing heavy (no torch, no Exudyn), so building the parser stays fast; the
+presets are found by :mod:`laelaps_data`, which imports the standard library only.
 """
 
 from __future__ import annotations
@@ -10,11 +11,13 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parent.parent  # the repository / package root
+import laelaps_data
+
 DEFAULT_OUT = "runs"
 
-PRESETS = {"plant": "scenarios/plants", "controller": "scenarios/controllers"}
-"""Where ``--plant NAME`` and ``--controller NAME`` find ``NAME.toml``, under ROOT."""
+PRESETS = {kind: f"scenarios/{folder}" for kind, folder in laelaps_data.PRESET_FOLDERS.items()}
+"""Where ``--plant NAME`` and ``--controller NAME`` find ``NAME.toml``, below
+:func:`laelaps_data.data_root` (the checkout's root, or the installed package)."""
 
 
 class CliError(Exception):
@@ -71,12 +74,12 @@ def add_preset_options(parser: argparse.ArgumentParser) -> None:
                              "merged key by key")
 
 
-def preset_names(kind: str, root: Path = ROOT) -> list[str]:
-    """The preset names of ``kind`` (``"plant"`` or ``"controller"``), sorted."""
-    return sorted(p.stem for p in (root / PRESETS[kind]).glob("*.toml"))
+def preset_names(kind: str) -> list[str]:
+    """The shipped preset names of ``kind`` (``"plant"`` or ``"controller"``), sorted."""
+    return laelaps_data.preset_names(kind)
 
 
-def preset_overlay(kind: str, name: str, root: Path = ROOT) -> str | dict[str, Any]:
+def preset_overlay(kind: str, name: str) -> str | dict[str, Any]:
     """The overlay that ``--plant NAME`` or ``--controller NAME`` stands for.
 
     Parameters
@@ -84,10 +87,8 @@ def preset_overlay(kind: str, name: str, root: Path = ROOT) -> str | dict[str, A
     kind : {"plant", "controller"}
         The component the overlay changes (its name in the scenario).
     name : str
-        A preset name (``root/scenarios/plants/NAME.toml``), an overlay file
-        ``FILE.toml`` or an FMU ``FILE.fmu``.
-    root : Path
-        The project folder holding the presets.
+        A preset name (``scenarios/plants/NAME.toml``, :func:`laelaps_data.preset_path`),
+        an overlay file ``FILE.toml`` or an FMU ``FILE.fmu``.
 
     Returns
     -------
@@ -112,12 +113,13 @@ def preset_overlay(kind: str, name: str, root: Path = ROOT) -> str | dict[str, A
         if suffix == ".fmu":
             return {"components": {kind: {"fmu": str(path.resolve())}}}
         return str(path.resolve())
-    names = preset_names(kind, root)
+    names = preset_names(kind)
     if text not in names:
+        folder = laelaps_data.scenarios_dir() / laelaps_data.PRESET_FOLDERS[kind]
         raise CliError(f"{option} {name}: no such preset; expected one of: "
-                       f"{', '.join(names) or '(none)'} (files in {root / PRESETS[kind]}), "
+                       f"{', '.join(names) or '(none)'} (files in {folder}), "
                        "or a FILE.toml or FILE.fmu")
-    return str((root / PRESETS[kind] / f"{text}.toml").resolve())
+    return str(laelaps_data.preset_path(kind, text))
 
 
 def overlays_of(args: argparse.Namespace) -> tuple[str | dict[str, Any], ...]:

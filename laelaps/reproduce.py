@@ -20,9 +20,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import laelaps_data
 from cosim.files import write_atomic
 
-from .options import ROOT, CliError, preset_overlay
+from .options import CliError, preset_overlay
 
 #: First seed and count of the reported episodes (held out from every selection).
 REPORT_SEEDS = (1000, 20)
@@ -76,7 +77,7 @@ PLAN: tuple[Entry, ...] = _plan()
 
 def run_plan(out: Path, workers: int, only: str | None = None) -> dict[str, dict[str, Any]]:
     """Run (or reuse) every entry of the plan; return each entry's figures by label."""
-    from .training import run_evaluation
+    from .evaluating import run_evaluation
 
     figures = {}
     entries = [e for e in PLAN if only is None or only in e.label]
@@ -88,8 +89,8 @@ def run_plan(out: Path, workers: int, only: str | None = None) -> dict[str, dict
         if folder is None:
             began = time.perf_counter()
             policy = ("baseline" if entry.policy == "baseline"
-                      else str(ROOT / "policies" / f"{entry.policy}.pt"))
-            folder, _ = run_evaluation(policy, ROOT / "scenarios" / f"{entry.task}.toml",
+                      else str(laelaps_data.policy_path(entry.policy)))
+            folder, _ = run_evaluation(policy, laelaps_data.scenario_path(entry.task),
                                        entry.episodes, REPORT_SEEDS[0],
                                        out=out / entry.label, workers=workers,
                                        overlays=(preset_overlay("plant", entry.plant),))
@@ -116,12 +117,12 @@ def entry_figures(entry: Entry, report: dict[str, Any], folder: Path) -> dict[st
 
     def interval(k: int) -> list[float]:
         ci = binomtest(k, n).proportion_ci(0.95, method="wilson")
-        return [round(ci.low, 3), round(ci.high, 3)]
+        return [round(float(ci.low), 3), round(float(ci.high), 3)]
 
     failures: dict[str, int] = {}
     for e in episodes:
         if not e["success"]:
-            reason = str(e.get("failure") or e.get("reason") or "time limit")
+            reason = str(e.get("reason") or "time limit")   # roll, yaw, plant failure, ...
             failures[reason] = failures.get(reason, 0) + 1
     return {
         "task": entry.task, "policy": entry.policy, "plant": entry.plant,
@@ -158,15 +159,32 @@ def tables(figures: dict[str, dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def cards_folder() -> Path:
+    """The checkout's ``policies/``, which ``--cards`` writes into.
+
+    Raises
+    ------
+    CliError
+        The shipped files are an installed package's (a wheel), not a checkout's sources.
+    """
+    if laelaps_data.checkout_root() is None:
+        raise CliError(f"--cards writes the policies' cards in a source checkout, and "
+                       f"{laelaps_data.policies_dir()} is an installed package's: run it "
+                       "from a checkout (pip install -e .)")
+    return laelaps_data.policies_dir()
+
+
 def update_cards(figures: dict[str, dict[str, Any]]) -> list[Path]:
-    """Write each policy's measured figures into its card and its policy file."""
+    """Write each policy's measured figures into its card and its policy file, in the
+    checkout's ``policies/`` (:func:`cards_folder`)."""
     from dataclasses import replace
 
     from agent.cards import embed_card, read_card, write_card
 
+    folder = cards_folder()
     written = []
     for name in sorted({f["policy"] for f in figures.values()} - {"baseline"}):
-        path = ROOT / "policies" / f"{name}.toml"
+        path = folder / f"{name}.toml"
         card = read_card(path)
         evaluation = tuple(
             {k: v for k, v in f.items() if k not in ("policy", "folder")}
@@ -176,7 +194,7 @@ def update_cards(figures: dict[str, dict[str, Any]]) -> list[Path]:
             for f in figures.values() if f["policy"] == name)
         card = replace(card, evaluation=evaluation)
         written.append(write_card(card, path))
-        written.append(embed_card(ROOT / "policies" / f"{name}.pt", card))
+        written.append(embed_card(folder / f"{name}.pt", card))
     return written
 
 
@@ -185,6 +203,8 @@ def results_command(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if args.workers < 1:
         raise CliError(f"--workers {args.workers}: expected a whole number >= 1")
+    if args.cards:
+        cards_folder()      # refused before the evaluations, not after them
     began = time.perf_counter()
     figures = run_plan(out, args.workers, args.only)
     write_atomic(out / "results.json", json.dumps(figures, indent=2) + "\n")

@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from agent.task import slope_distance
 from cosim.files import write_atomic
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -168,7 +169,7 @@ def summarize(
     if x is not None:
         dx = float(x[-1] - x[0])
         if ramp_angle is not None:
-            out["distance"] = dx / math.cos(ramp_angle)
+            out["distance"] = slope_distance(dx, ramp_angle)
         else:
             dz = float(z[-1] - z[0]) if z is not None else 0.0
             out["distance"] = math.copysign(math.hypot(dx, dz), dx)

@@ -46,10 +46,10 @@ def run_scenario(path: Path, out: Path, stop_time: float | None = None,
         0 when the run completed, 2 when a step failed, 130 when interrupted (the result
         folder is written in every case once the scenario has loaded).
     """
+    from agent.progress import RunProgress
     from cosim import CosimError
     from cosim.scenario import read_scenario
 
-    from .progress import Progress
     from .results import RunOutcome, make_run_folder, write_results
 
     scenario = read_scenario(path, overlays).with_settings(settings or {})
@@ -59,7 +59,7 @@ def run_scenario(path: Path, out: Path, stop_time: float | None = None,
         raise CliError(f"--out {out}: is a file, expected a folder")
     master = scenario.build()
     outcome = RunOutcome()
-    bar = Progress(scenario.start_time, scenario.stop_time) if progress else None
+    bar = RunProgress(scenario.start_time, scenario.stop_time) if progress else None
     began = time.perf_counter()
     try:
         master.initialize(scenario.start_time, scenario.stop_time)

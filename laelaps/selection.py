@@ -139,8 +139,7 @@ def _evaluate_all(env_fn: Any, actors: list[tuple[int, Path]], root: Path,
     processes (:func:`agent.evaluation.evaluate_policies`).
     """
     from agent.evaluation import evaluate_policies
-
-    from .progress import episode_progress
+    from agent.progress import episode_progress
 
     seeds, starts = settings["seeds"], settings.get("starts")
     reports: dict[int, dict[str, Any]] = {}

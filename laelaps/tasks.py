@@ -12,7 +12,9 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from .options import ROOT, CliError
+import laelaps_data
+
+from .options import CliError
 
 
 def scenario_env(path: Path, time_limit: float | None,
@@ -81,8 +83,9 @@ def task_scenario(policy_name: str) -> Path:
     card = card_of(load_policy(policy_name).metadata, policy_name)
     if card is None:
         raise CliError(f"policy {policy_name} has no card naming its task: give a SCENARIO")
-    path = ROOT / "scenarios" / f"{card.task}.toml"
-    if not path.is_file():
+    try:
+        return laelaps_data.scenario_path(card.task)
+    except (FileNotFoundError, ValueError):
+        expected = laelaps_data.scenarios_dir() / f"{card.task}.toml"
         raise CliError(f"policy {policy_name}: its task {card.task!r} is not a scenario of "
-                       f"this project (expected {path})")
-    return path
+                       f"this project (expected {expected})") from None

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
-from dataclasses import replace
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -15,23 +15,40 @@ from .tasks import scenario_env
 
 TRAIN_OUT = "runs"
 
+#: The command-line name of each DDPG setting (a field of agent.config.DDPGConfig) and
+#: what it is; the flags, their types and defaults are made from the dataclass.
+DDPG_FLAGS = {
+    "seed": ("seed", "training seed: networks, noise, replay sampling"),
+    "actor_lr": ("actor-lr", "actor's Adam learning rate"),
+    "critic_lr": ("critic-lr", "critic's Adam learning rate"),
+    "gamma": ("gamma", "discount per agent step"),
+    "tau": ("tau", "soft target update rate"),
+    "batch_size": ("batch-size", "transitions per gradient step"),
+    "buffer_size": ("buffer-size", "replay capacity, transitions"),
+    "warmup": ("warmup", "transitions stored before the first gradient step"),
+    "updates_per_step": ("updates-per-step", "gradient steps per agent step"),
+    "actor_delay": ("actor-delay", "critic-only gradient steps before the actor learns "
+                                   "(for refining a trained actor)"),
+    "noise": ("noise", "exploration noise: ou (the paper's) or gaussian"),
+    "ou_theta": ("noise-theta", "OU noise mean reversion rate"),
+    "ou_sigma": ("noise-sigma", "exploration noise scale, action units (smaller when "
+                                "refining a trained actor)"),
+    "warmup_actions": ("warmup-actions", "actions of the warm-up: policy (the noisy actor) "
+                                         "or uniform"),
+    "hidden": ("hidden", "sizes of the two hidden layers of actor and critic"),
+}
+
 
 def train_command(args: argparse.Namespace) -> int:
     """Train DDPG on the scenario's task; print the run folder last."""
     from agent.checkpoint import CHECKPOINT_NAME
-    from agent.train import TrainConfig, train
+    from agent.config import DDPGConfig, TrainConfig
+    from agent.train import train
+    from cosim.errors import ConfigurationError
 
     path = Path(args.scenario)
     if args.start_jitter is not None and not args.start_jitter >= 0:
         raise CliError(f"--start-jitter must be >= 0 s, got {args.start_jitter}")
-    if args.actor_delay is not None and args.actor_delay < 0:
-        raise CliError(f"--actor-delay must be >= 0 gradient steps, got {args.actor_delay}")
-    if args.noise_sigma is not None and not args.noise_sigma >= 0:
-        raise CliError(f"--noise-sigma must be >= 0, got {args.noise_sigma}")
-    for option, value in (("--buffer-size", args.buffer_size), ("--batch-size", args.batch_size),
-                          ("--updates-per-step", args.updates_per_step)):
-        if value is not None and value < 1:
-            raise CliError(f"{option} must be >= 1, got {value}")
     if args.init_policy is not None and not Path(args.init_policy).is_file():
         raise CliError(f"--init-policy: no policy file {args.init_policy}")
     if args.init_checkpoint is not None:
@@ -42,26 +59,36 @@ def train_command(args: argparse.Namespace) -> int:
     given_settings = settings_of(args)
     scenario, env_fn = scenario_env(path, args.time_limit, args.start_jitter, given_settings,
                                     overlays_of(args))
-    out = Path(args.out) if args.out else Path(TRAIN_OUT) / f"train-{scenario.name}"
+    if args.resume and not args.out:
+        raise CliError("--resume: give the run folder to continue with --out RUN")
+    out = Path(args.out) if args.out else _new_run_folder(scenario.name)
     _check_run_settings(out, given_settings, args.resume)
     base = TrainConfig()
-    given = {"seed": args.seed, "actor_delay": args.actor_delay, "ou_sigma": args.noise_sigma,
-             "buffer_size": args.buffer_size, "batch_size": args.batch_size,
-             "updates_per_step": args.updates_per_step}
-    run_own = _run_settings(out) if args.resume else {}
-    settings = {name: value if value is not None else run_own.get(name, getattr(base.ddpg, name))
-                for name, value in given.items()}   # a resume takes the run's own if not given
-    if settings["batch_size"] > settings["buffer_size"]:
-        raise CliError(f"--batch-size {settings['batch_size']} exceeds the replay buffer "
-                       f"({settings['buffer_size']} transitions)")
-    keep_actors = args.keep_actors or bool(run_own.get("keep_actors", False))
-    parallel_eval = not args.serial and bool(run_own.get("parallel_eval", True))
-    config = replace(base, keep_actors=keep_actors, total_steps=args.steps or base.total_steps,
-                     eval_interval=args.eval_interval or run_own.get("eval_interval",
-                                                                     base.eval_interval),
-                     parallel_eval=parallel_eval, init_policy=args.init_policy,
-                     init_checkpoint=args.init_checkpoint,
-                     ddpg=replace(base.ddpg, **settings))
+    run_own = _run_config(out) if args.resume else {}
+    own_ddpg = run_own.get("ddpg", {})
+    given = {f.name: getattr(args, f"ddpg_{f.name}", None) for f in fields(DDPGConfig)}
+    ddpg = {name: value if value is not None else own_ddpg.get(name, getattr(base.ddpg, name))
+            for name, value in given.items()}   # a resume takes the run's own if not given
+    if ddpg["batch_size"] > ddpg["buffer_size"] >= 1:
+        raise CliError(f"--batch-size {ddpg['batch_size']} exceeds the replay buffer "
+                       f"({ddpg['buffer_size']} transitions)")
+    try:
+        ddpg_config = DDPGConfig(**ddpg)
+    except ConfigurationError as exc:
+        message = str(exc)
+        for name, (flag, _) in DDPG_FLAGS.items():   # name the flag, not the field
+            message = message.replace(f"DDPGConfig.{name} ", f"--{flag} ")
+        raise CliError(message) from None
+
+    def own(name: str) -> Any:
+        return run_own.get(name, getattr(base, name))
+
+    config = replace(base, keep_actors=args.keep_actors or bool(own("keep_actors")),
+                     total_steps=args.steps or own("total_steps"),
+                     eval_interval=args.eval_interval or own("eval_interval"),
+                     parallel_eval=not args.serial and bool(own("parallel_eval")),
+                     init_policy=args.init_policy, init_checkpoint=args.init_checkpoint,
+                     ddpg=ddpg_config)
     result = train(env_fn, config, out, resume=args.resume)
     print(f"trained {scenario.name}: best evaluation reward {result_best(result)}")
     print(out.resolve())
@@ -98,27 +125,21 @@ def _check_run_settings(out: Path, settings: dict[str, Any], resume: bool) -> No
     write_atomic(record, json.dumps(settings, indent=2) + "\n")
 
 
-def _run_settings(out: Path) -> dict[str, Any]:
-    """The run's own settings that the CLI sets (``out``/config.json); {} if unreadable.
+def _new_run_folder(name: str) -> Path:
+    """A new, time-stamped run folder under TRAIN_OUT (as every result folder is)."""
+    from .results import make_run_folder
 
-    The evaluation interval, whether it evaluates in a second process and keeps every
-    evaluation's actor, and the DDPG seed, actor delay, noise, replay and update settings:
-    what a resume must repeat, so it takes them from the run unless given.
-    """
-    types = {"seed": int, "actor_delay": int, "ou_sigma": float, "buffer_size": int,
-             "batch_size": int, "updates_per_step": int}
+    return make_run_folder(Path(TRAIN_OUT), f"train-{name}")
+
+
+def _run_config(out: Path) -> dict[str, Any]:
+    """The run's own configuration (``out``/config.json, TrainConfig.to_dict()); {} if
+    unreadable. What a resume must repeat, so it takes it from the run unless given."""
     try:
         config = json.loads((out / "config.json").read_text())
-        own = {name: kind(config["ddpg"][name]) for name, kind in types.items()
-               if name in config["ddpg"]}
-        if "eval_interval" in config:
-            own["eval_interval"] = int(config["eval_interval"])
-        for name in ("keep_actors", "parallel_eval"):
-            if isinstance(config.get(name), bool):
-                own[name] = config[name]
-        return own
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError):
         return {}
+    return config if isinstance(config, dict) and isinstance(config.get("ddpg"), dict) else {}
 
 
 def result_best(result: Any) -> str:

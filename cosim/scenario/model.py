@@ -256,6 +256,12 @@ class Scenario:
         return resolved(self, master)
 
 
+#: The most steps a scenario may ask for: 1e9 control steps take weeks of wall time on the
+#: fastest plant, so a larger stop time is a typo (and the Exudyn solver fails on times of
+#: that size instead of saying so).
+MAX_STEPS = 10**9
+
+
 def check_stop_time(fail: Fail, value: Any, start: float, step: float, key: str) -> float:
     """``value`` as a stop time after ``start`` by a whole number of ``step`` (s)."""
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
@@ -264,6 +270,9 @@ def check_stop_time(fail: Fail, value: Any, start: float, step: float, key: str)
     if stop <= start:
         fail(key, f"got {value!r} s, expected a time after start_time = {start!r} s")
     n = (stop - start) / step
+    if n > MAX_STEPS:
+        fail(key, f"{stop!r} s is {n:.3g} steps of {step!r} s; expected at most {MAX_STEPS:.0e} "
+             f"steps (a stop time of at most {start + MAX_STEPS * step:.6g} s)")
     if abs(n - round(n)) > 1e-6:
         fail(key, f"{stop!r} s is not start_time + k * step_size (k = {n:.6g}); expected a "
              f"whole number of {step!r} s steps")

@@ -5,9 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..options import ROOT, CliError, add_run_options, preset_overlay
+import laelaps_data
+
+from ..options import CliError, add_run_options, preset_overlay
 
 NAME = "demo"
+#: The folder the demo's files below are taken from; None: the shipped ones
+#: (:func:`laelaps_data.data_root`: the checkout's root, or the installed package).
+ROOT: Path | None = None
 DEMO_SCENARIO = "scenarios/ramp_up_10_open_loop.toml"
 DEMO_FALLBACK = "scenarios/controller_servo.toml"  # while DEMO_SCENARIO does not exist
 DEMO_POLICY = "policies/ramp_up_10.pt"
@@ -25,8 +30,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "minimal: the faster minimal-coordinate plant)")
 
 
-def demo_scenario(root: Path = ROOT) -> Path:
-    """The demo's scenario file: DEMO_SCENARIO, or DEMO_FALLBACK while it does not exist."""
+def demo_root() -> Path:
+    """The folder that holds the demo's ``scenarios/`` and ``policies/`` files."""
+    return laelaps_data.data_root() if ROOT is None else ROOT
+
+
+def demo_scenario(root: Path | None = None) -> Path:
+    """The demo's scenario file: DEMO_SCENARIO, or DEMO_FALLBACK while it does not exist
+    (below ``root``; None: :func:`demo_root`)."""
+    root = demo_root() if root is None else root
     for candidate in (DEMO_SCENARIO, DEMO_FALLBACK):
         path = root / candidate
         if path.is_file():
@@ -43,7 +55,8 @@ def main(args: argparse.Namespace) -> int:
     minimal-coordinate plant), and its figures; ``--open-loop`` (or no policy) runs
     DEMO_SCENARIO.
     """
-    policy = ROOT / DEMO_POLICY
+    root = demo_root()
+    policy = root / DEMO_POLICY
     if policy.is_file() and not args.open_loop and args.stop_time is None:
         from ..evaluating import run_evaluation
 
@@ -51,7 +64,7 @@ def main(args: argparse.Namespace) -> int:
         print(f"demo: the shipped policy {DEMO_POLICY} on {DEMO_TASK}, {plant} plant (one "
               f"episode, up to {DEMO_TIME_LIMIT:g} s simulated; --plant minimal is faster, "
               f"--open-loop runs the open-loop trot)", flush=True)
-        folder, report = run_evaluation(str(policy), ROOT / DEMO_TASK, episodes=1,
+        folder, report = run_evaluation(str(policy), root / DEMO_TASK, episodes=1,
                                         time_limit=DEMO_TIME_LIMIT, start_jitter=0.0,
                                         out=Path(args.out),
                                         overlays=(preset_overlay("plant", plant),))
@@ -66,7 +79,7 @@ def main(args: argparse.Namespace) -> int:
         return 0
     from ..running import run_scenario
 
-    return run_scenario(demo_scenario(), Path(args.out), args.stop_time,
+    return run_scenario(demo_scenario(root), Path(args.out), args.stop_time,
                         progress=not args.no_progress)
 
 

@@ -3,27 +3,33 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import fields
+
+from agent.config import NOISE_KINDS, WARMUP_ACTIONS, DDPGConfig, TrainConfig
 
 from ..options import add_settings_option
-from ..training import TRAIN_OUT
+from ..training import DDPG_FLAGS, TRAIN_OUT
+
+TRAIN = TrainConfig()
 
 NAME = "train"
 HELP = "train DDPG on a scenario's task (checkpoints, logs, best/latest actor)"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    # defaults are TrainConfig's; not imported here so that the parser never loads torch
+    # the defaults are TrainConfig's and DDPGConfig's (agent.config: no torch)
     parser.add_argument("scenario", metavar="SCENARIO", help="scenario file of the task (TOML)")
     parser.add_argument("--out", metavar="DIR", default=None,
-                        help=f"run folder (default: {TRAIN_OUT}/train-<scenario>)")
+                        help=f"run folder (default: a new {TRAIN_OUT}/train-<scenario>-<time>; "
+                             f"--resume needs it)")
     parser.add_argument("--resume", action="store_true",
                         help="continue from the run folder's checkpoint after a kill")
     parser.add_argument("--steps", type=int, default=None,
-                        help="agent steps to train for (default 5000)")
+                        help=f"agent steps to train for (default {TRAIN.total_steps}; with "
+                             f"--resume: the run's own)")
     parser.add_argument("--eval-interval", type=int, default=None,
-                        help="agent steps between evaluations (default 500)")
-    parser.add_argument("--seed", type=int, default=None,
-                        help="training seed (default 0; with --resume: the run's own)")
+                        help=f"agent steps between evaluations (default {TRAIN.eval_interval}; "
+                             f"with --resume: the run's own)")
     parser.add_argument("--time-limit", type=float, default=None,
                         help="episode time limit, s (default: the scenario's [task] "
                              "time_limit, else 30)")
@@ -41,28 +47,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "checkpoint file's) networks, with a fresh replay buffer: for a "
                              "changed task; values the run did not observe get zero weights; "
                              "with --init-policy: the critic from here, the actor from there")
-    parser.add_argument("--actor-delay", type=int, default=None, metavar="N",
-                        help="critic-only gradient steps before the actor learns (default 0; "
-                             "with --resume: the run's own)")
-    parser.add_argument("--noise-sigma", type=float, default=None, metavar="SIGMA",
-                        help="exploration noise scale in action units (default 0.2, the "
-                             "paper's; smaller when refining a trained actor; with --resume: "
-                             "the run's own unless given)")
     parser.add_argument("--keep-actors", action="store_true",
                         help="also keep the actor of every evaluation (actor_step_NNNNNN.pt; "
                              "with --resume: the run's own unless given)")
-    parser.add_argument("--buffer-size", type=int, default=None, metavar="N",
-                        help="replay buffer capacity, transitions (default 10000, the "
-                             "paper's; with --resume: the run's own unless given)")
-    parser.add_argument("--batch-size", type=int, default=None, metavar="N",
-                        help="mini-batch of each gradient step (default 128, the paper's; "
-                             "with --resume: the run's own unless given)")
-    parser.add_argument("--updates-per-step", type=int, default=None, metavar="N",
-                        help="gradient steps per agent step (default 1, the paper's; with "
-                             "--resume: the run's own unless given)")
+    add_ddpg_options(parser)
     add_settings_option(parser)
 
 
+def add_ddpg_options(parser: argparse.ArgumentParser) -> None:
+    """One flag per DDPG setting of :data:`DDPG_FLAGS`, typed and defaulted by DDPGConfig.
+
+    Every flag defaults to None (not given): a new run takes DDPGConfig's default, a
+    resumed one its own setting.
+    """
+    group = parser.add_argument_group("DDPG settings (default: the paper's; with --resume: "
+                                      "the run's own unless given)")
+    defaults = DDPGConfig()
+    for f in fields(DDPGConfig):
+        if f.name not in DDPG_FLAGS:
+            continue
+        flag, what = DDPG_FLAGS[f.name]
+        default = getattr(defaults, f.name)
+        kwargs: dict = {"dest": f"ddpg_{f.name}", "default": None}
+        if isinstance(default, tuple):
+            kwargs.update(type=int, nargs=len(default), metavar="N")
+            shown = " ".join(map(str, default))
+        elif isinstance(default, str):
+            kwargs.update(choices={"noise": NOISE_KINDS, "warmup_actions": WARMUP_ACTIONS}[f.name])
+            shown = default
+        else:
+            kwargs.update(type=type(default), metavar=flag.split("-")[-1].upper())
+            shown = f"{default:g}"
+        group.add_argument(f"--{flag}", help=f"{what} (default {shown})", **kwargs)
 
 
 def main(args: argparse.Namespace) -> int:

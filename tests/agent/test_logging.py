@@ -1,13 +1,12 @@
-"""CSV/TensorBoard logger and the progress bar."""
+"""CSV/TensorBoard logger."""
 
 from __future__ import annotations
 
-import io
 import math
 
 import pytest
 
-from agent.logging import CSV_COLUMNS, ProgressBar, RunLogger, read_csv
+from agent.logging import CSV_COLUMNS, RunLogger, read_csv
 
 
 def test_logger_rows_and_resume_truncation(tmp_path):
@@ -24,17 +23,3 @@ def test_logger_rows_and_resume_truncation(tmp_path):
     with RunLogger(tmp_path, tensorboard=False) as log, pytest.raises(KeyError, match="reward"):
         log.log(1, reward=1.0)
 
-
-def test_progress_bar_shows_eval_reward_and_throttles():
-    s = io.StringIO()
-    bar = ProgressBar(1000, stream=s, enabled=True, min_interval=3600)
-    bar.update(1, force=True, ep_reward=-1200.0)
-    bar.update(2, ep_reward=-1100.0)                # throttled: not drawn
-    bar.update(500, force=True, eval=-150.25)
-    bar.close()
-    text = s.getvalue()
-    assert text.count("\r") == 2 and "500/1000" in text and "eval -150.2" in text
-    assert "ep_reward -1100" in text and text.endswith("\n")
-    quiet = io.StringIO()
-    ProgressBar(10, stream=quiet).update(5, force=True)   # not a terminal: silent by default
-    assert quiet.getvalue() == ""

@@ -209,6 +209,9 @@ def test_with_stop_time_checks_like_the_file(tmp_path):
     assert sc.with_stop_time(2.5).stop_time == 2.5 and sc.with_stop_time(2.5).n_steps == 250
     with pytest.raises(ScenarioError, match="--stop-time: got -1.0 s, expected a time after"):
         sc.with_stop_time(-1.0, key="--stop-time")
+    # a stop time of 1e300 s is a typo, not a run: refused before the solver meets it
+    with pytest.raises(ScenarioError, match=r"1e\+302 steps of 0.01 s; expected at most 1e\+09"):
+        sc.with_stop_time(1e300, key="--stop-time")
 
 
 class Offset(Component):

@@ -144,6 +144,9 @@ def test_train_takes_replay_and_update_settings_and_keeps_them_on_resume(tmp_pat
     assert main(resume) == 0                    # not given again: the run's own settings
     config = json.loads((out / "config.json").read_text())
     assert tuple(config["ddpg"][n] for n in names) == own and config["eval_interval"] == 1
+    assert config["total_steps"] == 2
+    assert main(resume[:4] + resume[6:]) == 0   # no --steps: the run's own 2, not 5000
+    assert json.loads((out / "config.json").read_text())["total_steps"] == 2
     capsys.readouterr()
     assert main([*resume[:-1], "--buffer-size", "600", "--resume", "--steps", "3"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -158,10 +161,14 @@ def test_train_takes_replay_and_update_settings_and_keeps_them_on_resume(tmp_pat
     (["--init-policy", "no/such.pt"], "--init-policy: no policy file no/such.pt"),
     (["--actor-delay", "-1"], "--actor-delay must be >= 0"),
     (["--noise-sigma", "-0.1"], "--noise-sigma must be >= 0"),
+    (["--tau", "2"], "--tau must be in (0, 1], got 2.0"),
+    (["--hidden", "64", "0"], "--hidden must be two positive layer sizes"),
+    (["--resume"], "--resume: give the run folder to continue with --out RUN"),
     (["--init-checkpoint", "no/such"], "--init-checkpoint: no checkpoint file or run folder"),
 ])
 def test_bad_refine_options_are_one_line_errors(tmp_path, capsys, args, match):
-    assert main(["train", *TASK, "--out", str(tmp_path / "x"), *args]) == 2
+    out = [] if args == ["--resume"] else ["--out", str(tmp_path / "x")]
+    assert main(["train", *TASK, *out, *args]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and match in err[0]
 
