@@ -231,7 +231,7 @@ def test_the_commands_import_no_cycle_and_building_the_parser_loads_no_torch():
             text = path.read_text()
             assert "from .cli import" not in text and "laelaps.cli" not in text, path
     code = ("import sys, laelaps.cli as c; c.build_parser(); "
-            "print(sorted(m for m in ('torch', 'exudyn', 'agent', 'laelaps.selection') "
+            "print(sorted(m for m in ('torch', 'exudyn', 'numba', 'laelaps.selection') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                          text=True, timeout=120)
