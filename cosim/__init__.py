@@ -14,6 +14,7 @@ from .errors import (
     CosimError,
     LifecycleError,
     StepFailed,
+    StopRequested,
 )
 from .variables import Causality, ModelDescription, Variability, Variable
 
@@ -27,7 +28,8 @@ __all__ = [
     "AlgebraicLoopError", "Causality", "Component", "ComponentState", "ConfigurationError",
     "CosimError", "FmuComponent", "FmuError", "LifecycleError", "Master", "ModelDescription",
     "Recorder",
-    "ScenarioError", "State", "StepFailed", "Variability", "Variable", "load_scenario", "real",
+    "ScenarioError", "State", "StepFailed", "StopRequested", "Variability", "Variable",
+    "load_scenario", "real",
 ]
 
 _LAZY = {

@@ -44,3 +44,34 @@ class StepFailed(CosimError):
 
     def __reduce__(self):  # keep picklable across processes
         return (type(self), (self.component, self.time, self.cause))
+
+
+class StopRequested(CosimError):
+    """A component asked to end the simulation at a communication point (not a failure).
+
+    An FMU does so with ``fmi2Discard`` from ``fmi2DoStep`` and
+    ``fmi2GetBooleanStatus(fmi2Terminated)`` true (FMI 2), or with ``terminateSimulation``
+    true from ``fmi3DoStep`` (FMI 3). The step that asked is not taken: the component
+    stays at ``time`` and can only be read, reset, restored or terminated.
+    :meth:`cosim.Master.run` ends there and returns normally, with the reason in
+    :attr:`cosim.Master.stopped_by`. Not a :class:`StepFailed`.
+
+    Parameters
+    ----------
+    component : str
+        Name of the component that asked to stop.
+    time : float
+        Communication point at which the step that asked started, s.
+    message : str
+        Why, in words (what the component or FMU said).
+    """
+
+    def __init__(self, component: str, time: float, message: str) -> None:
+        self.component = component
+        self.time = float(time)
+        self.message = message
+        super().__init__(f"{component} asked to stop the simulation at t = {self.time:.6g} s: "
+                         f"{message}")
+
+    def __reduce__(self):  # keep picklable across processes
+        return (type(self), (self.component, self.time, self.message))

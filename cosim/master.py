@@ -15,6 +15,18 @@ steps only when ``k % m == 0``, by ``m h``; its outputs hold in between.
 
 A loop of connections through direct-feedthrough variables (an algebraic loop) has no
 Gauss-Seidel order and is reported at construction, naming the variables in it.
+
+Stop requests
+-------------
+A component may ask to end the simulation (:class:`cosim.StopRequested`; an FMU does so
+through ``fmi2Terminated`` / ``terminateSimulation``). The run ends at the communication
+point ``t_k`` at which that component's step started: :attr:`Master.time` stays ``t_k``,
+the recorders keep their rows up to ``t_k`` and record nothing of the unfinished macro
+step, and :attr:`Master.stopped_by` holds ``(component, time, message)``.
+:meth:`Master.run` returns normally; :meth:`Master.step` raises the StopRequested. Further
+steps are refused until :meth:`Master.reset` or :meth:`Master.restore`. Components
+stepped earlier in that macro step (Gauss-Seidel order, or Jacobi) have gone on to
+``t_{k+1}`` internally; their values read afterwards are theirs at ``t_{k+1}``.
 """
 
 from __future__ import annotations
@@ -28,7 +40,7 @@ from typing import Any
 import numpy as np
 
 from .component import Component, ComponentState, State
-from .errors import AlgebraicLoopError, ConfigurationError, LifecycleError
+from .errors import AlgebraicLoopError, ConfigurationError, LifecycleError, StopRequested
 from .recorder import Recorder
 from .variables import Causality
 
@@ -129,6 +141,12 @@ class Master:
         How the components exchange values within a macro step.
     rates : mapping of str to int, optional
         Each component steps every ``rates[name]`` base steps (default 1).
+
+    Attributes
+    ----------
+    stopped_by : tuple of (str, float, str) or None
+        ``(component, time, message)`` once a component has asked to stop the simulation
+        (:class:`cosim.StopRequested`), else None; cleared by ``reset()`` and ``restore()``.
     """
 
     def __init__(
@@ -192,6 +210,7 @@ class Master:
         self._k = 0
         self.start_time = 0.0
         self.stop_time: float | None = None
+        self.stopped_by: tuple[str, float, str] | None = None
         self._initialized = False
 
     # ------------------------------------------------------------------ checks
@@ -364,6 +383,7 @@ class Master:
         self.start_time = float(start_time)
         self.stop_time = stop_time
         self._k = 0
+        self.stopped_by = None
         for comp in self.components.values():
             comp.setup_experiment(self.start_time, stop_time)
             comp.enter_initialization_mode()
@@ -382,9 +402,32 @@ class Master:
                 link.put(link.dst_refs, link.get(link.src_refs))
 
     def step(self) -> None:
-        """Advance every component by one base step (those with rate m every m-th step)."""
+        """Advance every component by one base step (those with rate m every m-th step).
+
+        Raises
+        ------
+        StopRequested
+            When a component asks to end the simulation; the master stays at the current
+            communication point and :attr:`stopped_by` says who, when and why.
+        LifecycleError
+            Before :meth:`initialize`, or after a stop request (until reset/restore).
+        """
         if not self._initialized:
             raise LifecycleError("master.step() before master.initialize()")
+        if self.stopped_by is not None:
+            raise self._stopped_error("step()")
+        try:
+            self._macro_step()
+        except StopRequested as stop:
+            self.stopped_by = (stop.component, stop.time, stop.message)
+            raise
+
+    def _stopped_error(self, call: str) -> LifecycleError:
+        name, t, message = self.stopped_by or ("", 0.0, "")
+        return LifecycleError(f"master.{call} after {name} asked to stop the simulation at "
+                              f"t = {t:.6g} s ({message}); reset() or restore() first")
+
+    def _macro_step(self) -> None:
         k = self._k
         h = self.step_size
         t = self.start_time + k * h
@@ -417,19 +460,27 @@ class Master:
         """Step until the first communication point at or after ``until`` (s).
 
         ``callback(master)`` is called every ``callback_every`` base steps (progress bars).
+        When a component asks to stop the simulation (:class:`cosim.StopRequested`), the
+        run ends at that communication point and returns normally; :attr:`stopped_by`
+        then says who, when and why.
         """
         if not math.isfinite(until):
             raise ConfigurationError(f"run(until={until!r}): until must be a finite time in s")
+        if self.stopped_by is not None:
+            raise self._stopped_error("run()")
         n = self.steps_until(until)
         step = self.step
-        if callback is None:
-            for _ in range(n):
+        try:
+            if callback is None:
+                for _ in range(n):
+                    step()
+                return
+            for i in range(n):
                 step()
+                if (i + 1) % callback_every == 0:
+                    callback(self)
+        except StopRequested:
             return
-        for i in range(n):
-            step()
-            if (i + 1) % callback_every == 0:
-                callback(self)
 
     def snapshot(self) -> Snapshot:
         """Capture every component's state, the connection buffers and the time."""
@@ -457,6 +508,7 @@ class Master:
             rec.truncate(n)
         self._k = snapshot.step_index
         self.start_time = snapshot.start_time
+        self.stopped_by = None
         self._initialized = True
 
     def reset(self) -> None:
@@ -464,6 +516,7 @@ class Master:
         for comp in self.components.values():
             comp.reset()
         self._initialized = False
+        self.stopped_by = None
         self._k = 0
 
     def terminate(self) -> None:
@@ -473,12 +526,21 @@ class Master:
                 comp.terminate()
         self._initialized = False
 
+    def _is_variable(self, full: str) -> bool:
+        """Whether ``full`` ("component.variable") names one variable exactly."""
+        comp, _, var = full.partition(".")
+        component = self.components.get(comp)
+        return component is not None and component.model_description.has(var)
+
     # ------------------------------------------------------------------ recording
     def add_recorder(self, variables: Sequence[str], decimation: int = 1) -> Recorder:
-        """Record ``variables`` (names or fnmatch globs) every ``decimation`` base steps."""
+        """Record ``variables`` (names or fnmatch globs) every ``decimation`` base steps.
+
+        A name that is a variable's exact name is that variable, even where it holds a
+        glob character (an FMU array element ``plant.y[1]``)."""
         names: list[str] = []
         for pattern in variables:
-            if any(ch in pattern for ch in "*?["):
+            if any(ch in pattern for ch in "*?[") and not self._is_variable(pattern):
                 found = self.variables(pattern)
                 if not found:
                     raise ConfigurationError(f"record pattern {pattern!r} matches no variable")

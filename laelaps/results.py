@@ -46,7 +46,8 @@ DEFAULT_PLOT_TITLE = "Recorded signals"
 
 @dataclass(frozen=True)
 class RunOutcome:
-    """How a run ended: ``status`` is "completed", "failed" or "interrupted"."""
+    """How a run ended: ``status`` is "completed", "stopped" (a component asked to end the
+    run: ``error`` says which and when; the run exits 0), "failed" or "interrupted"."""
 
     status: str = "completed"
     error: str | None = None

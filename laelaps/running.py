@@ -67,6 +67,10 @@ def run_scenario(path: Path, out: Path, stop_time: float | None = None,
         master.run(scenario.stop_time,
                    callback=(lambda m: bar.update(m.time)) if bar else None,
                    callback_every=every)
+        if master.stopped_by is not None:     # a component asked to end the run there
+            who, at, why = master.stopped_by
+            outcome = RunOutcome("stopped", one_line(
+                f"{who} asked to stop the simulation at t = {at:.6g} s: {why}"))
     except CosimError as exc:
         outcome = RunOutcome("failed", one_line(str(exc)))
     except KeyboardInterrupt:
@@ -80,6 +84,8 @@ def run_scenario(path: Path, out: Path, stop_time: float | None = None,
     finally:
         master.terminate()
     print_summary(scenario.name, summary)
+    if outcome.status == "stopped":
+        print(f"  stopped: {outcome.error}")
     print(folder.resolve())
     if outcome.status == "failed":
         raise CliError(f"{scenario.path}: run stopped: {outcome.error} "

@@ -17,8 +17,10 @@ Life cycle (snake_case of the standard; the same states as :class:`cosim.Compone
                                 extracted files removed
 
 Errors are one line naming the component, the FMU file and the FMI call: a step that
-returns discard, error or fatal raises :class:`cosim.StepFailed`; any other failed call
-raises :class:`FmuError`. The FMU's log messages go to the ``cosim.fmu`` logger.
+returns discard, error or fatal raises :class:`cosim.StepFailed`, except an FMU's request
+to stop (discard with ``fmi2Terminated``, or FMI 3 ``terminateSimulation``), which raises
+:class:`cosim.StopRequested`; any other failed call raises :class:`FmuError`. The FMU's
+log messages go to the ``cosim.fmu`` logger.
 
 Modules: :mod:`~cosim.fmu.component` (FmuComponent), :mod:`~cosim.fmu.calls` (the FMI
 calls per version), :mod:`~cosim.fmu.model` (reading ``modelDescription.xml``),
@@ -31,6 +33,8 @@ from __future__ import annotations
 
 from .component import FmuComponent
 from .errors import FmuCopyError, FmuError
+from .model import Alias, FmuModelDescription
 from .state import FmuSnapshot, FmuState
 
-__all__ = ["FmuComponent", "FmuCopyError", "FmuError", "FmuSnapshot", "FmuState"]
+__all__ = ["Alias", "FmuComponent", "FmuCopyError", "FmuError", "FmuModelDescription",
+           "FmuSnapshot", "FmuState"]

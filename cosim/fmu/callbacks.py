@@ -44,9 +44,10 @@ class LogSink:
         log.log(level, "%s [%s] %s", self.label,
                 STATUS[status] if 0 <= status < len(STATUS) else status, text)
 
-    def since(self, count: int) -> str:
-        """Messages of status warning or worse logged after message number ``count``."""
-        texts = [t for n, s, t in self.recent if n > count and s >= 1 and t]
+    def since(self, count: int, least: int = 1) -> str:
+        """Messages of status ``least`` (default warning) or worse logged after message
+        number ``count``."""
+        texts = [t for n, s, t in self.recent if n > count and s >= least and t]
         return "; ".join(texts[-3:])
 
 

@@ -21,6 +21,9 @@ from .callbacks import STATUS, LogSink, fmi2_callbacks, fmi3_callbacks
 #: FMI status codes the component acts on.
 DISCARD, ERROR, FATAL = 2, 3, 4
 
+#: ``fmi2StatusKind`` ``fmi2Terminated``.
+_FMI2_TERMINATED = 3
+
 Call = tuple[str, tuple[Any, ...]]
 """An FMI function's name and its arguments after the instance pointer."""
 
@@ -126,6 +129,11 @@ class FmiCalls:
         """Why the last step that returned ok did not complete, or None."""
         return None
 
+    def stop_request(self, status: int) -> str | None:
+        """What the FMU said in asking to stop after a step that returned ``status``
+        (ok, warning or discard), or None when it did not ask."""
+        return None
+
     def free_instance(self) -> None:
         """Free the instance (fmpy's wrapper)."""
         raise NotImplementedError
@@ -201,6 +209,22 @@ class Fmi2Calls(FmiCalls):
 
         return step
 
+    def stop_request(self, status: int) -> str | None:
+        """FMI 2: a discard with ``fmi2GetBooleanStatus(fmi2Terminated)`` true."""
+        if status != DISCARD:
+            return None
+        flag = ctypes.c_int(0)
+        try:
+            get = self.slave.dll["fmi2GetBooleanStatus"]     # our own function object
+        except AttributeError:
+            return None
+        get.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.POINTER(ctypes.c_int)]
+        get.restype = ctypes.c_int
+        if get(self.slave.component, _FMI2_TERMINATED, ctypes.byref(flag)) != 0 \
+                or not flag.value:
+            return None
+        return "fmi2DoStep returned fmi2Discard with fmi2Terminated true"
+
     def free_instance(self) -> None:
         self.slave.fmi2FreeInstance(self.slave.component)
 
@@ -261,11 +285,18 @@ class Fmi3Calls(FmiCalls):
         return step
 
     def interrupted(self) -> str | None:
-        _, terminate, early, last = self._step_out
-        if not (terminate.value or early.value):
+        _, _, early, last = self._step_out
+        if not early.value:
             return None
-        why = "asked to terminate the simulation" if terminate.value else "returned early"
-        return f"fmi3DoStep {why} at t = {last.value:.6g} s"
+        return f"fmi3DoStep returned early at t = {last.value:.6g} s"
+
+    def stop_request(self, status: int) -> str | None:
+        """FMI 3: ``terminateSimulation`` true from ``fmi3DoStep`` (ok, warning, discard)."""
+        _, terminate, _, last = self._step_out
+        if status > DISCARD or not terminate.value:
+            return None
+        return (f"fmi3DoStep set terminateSimulation (last successful time "
+                f"{last.value:.6g} s)")
 
     def free_instance(self) -> None:
         self.slave.fmi3FreeInstance(self.slave.component)

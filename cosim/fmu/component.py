@@ -19,15 +19,30 @@ from typing import Any
 import numpy as np
 
 from ..component import Component, ComponentState, State
-from ..errors import ConfigurationError, LifecycleError, StepFailed
+from ..errors import ConfigurationError, LifecycleError, StepFailed, StopRequested
 from ..variables import Causality, Variable
 from .callbacks import STATUS, LogSink, register
 from .calls import DISCARD, ERROR, FATAL, Call, calls_for
 from .errors import FmuCopyError, FmuError
-from .model import COSIM_TYPE, describe, read_fmi_version, read_model_description
+from .model import (
+    COSIM_TYPE,
+    ArrayVariable,
+    describe,
+    read_fmi_version,
+    read_model_description,
+)
 from .resources import Resources
 from .state import FmuSnapshot, FmuState
-from .values import Block, RealBlock, check_range, convert, real_block, settable, to_python
+from .values import (
+    ArrayStore,
+    Block,
+    RealBlock,
+    check_range,
+    convert,
+    real_block,
+    settable,
+    to_python,
+)
 
 _MAX_CACHED_BLOCKS = 256
 
@@ -52,18 +67,27 @@ class FmuComponent(Component):
 
     Attributes
     ----------
-    model_description : ModelDescription
+    model_description : FmuModelDescription
         Names, value references, causality, variability, type, start, unit, description,
         and direct feedthrough from ``ModelStructure`` (an output listed with no
-        ``dependencies`` attribute depends on every input; ``dependencies=""`` on none).
+        ``dependencies`` attribute depends on every input; ``dependencies=""`` on none);
+        its ``aliases`` map each alias name to an :class:`~cosim.fmu.model.Alias` (the
+        variable and the alias's display unit), and ``variable``/``has`` accept alias
+        names, so the master connects, sets and records them too.
     fmi_model_description : fmpy.model_description.ModelDescription
         What fmpy read.
     fmi_version : str
         ``"2.0"`` or ``"3.0"``.
     aliases : dict of str to str
         FMI alias names and the variable each stands for; ``get``/``set`` accept both.
+    arrays : dict of str to ArrayVariable
+        FMI 3 Float64/Float32 arrays by name. Each element is a Real variable of its own,
+        ``y[1]``, ``y[2]``, ... or ``A[1,1]``, ``A[1,2]``, ... (1-based, row-major, as the
+        FMI documentation writes them), that can be read, set, recorded and connected
+        alone. Sizes are fixed at instantiation (configuration mode is not offered); an
+        array sized by a tunable structural parameter is refused (FmuError).
     skipped_variables : list of str
-        Variables this interface cannot carry (arrays, Binary, Clock).
+        Variables this interface cannot carry (arrays of other types, Binary, Clock).
 
     Raises
     ------
@@ -91,11 +115,17 @@ class FmuComponent(Component):
         self.fmi_version = read_fmi_version(self.path, self._label)
         self.fmi_model_description = read_model_description(self.path, self.fmi_version,
                                                             validate, self._label)
-        cs = self.fmi_model_description.coSimulation
+        fmd = self.fmi_model_description
+        cs = fmd.coSimulation
         if cs is None:
+            offers = [what for what, there in
+                      (("model exchange", fmd.modelExchange),
+                       ("scheduled execution", getattr(fmd, "scheduledExecution", None)))
+                      if there is not None]
             raise FmuError(
-                f"{self._label} offers no co-simulation interface (only model exchange); "
-                "FmuComponent needs an FMI co-simulation FMU"
+                f"{self._label} offers no co-simulation interface (only "
+                f"{' and '.join(offers) or 'none'}); FmuComponent needs an FMI "
+                "co-simulation FMU"
             )
         self.can_get_and_set_state = bool(cs.canGetAndSetFMUstate)
         self._calls_type = calls_for(self.fmi_version)
@@ -106,6 +136,8 @@ class FmuComponent(Component):
         self.model_description = found.model_description
         self.skipped_variables: list[str] = found.skipped
         self.aliases: dict[str, str] = found.aliases
+        self.arrays: dict[str, ArrayVariable] = found.arrays
+        self._arrays = ArrayStore(found.arrays)
         self._fmi_type = found.fmi_types
         variables = self.model_description.variables
         self._by_name = {v.name: v for v in variables}
@@ -222,9 +254,15 @@ class FmuComponent(Component):
         ------
         LifecycleError
             Outside step mode, or when ``current_time`` is not the component's time.
+        StopRequested
+            When the FMU asks to end the simulation (FMI 2: ``fmi2Discard`` with
+            ``fmi2GetBooleanStatus(fmi2Terminated)`` true; FMI 3: ``terminateSimulation``
+            true). The step is not taken: the component stays at ``current_time``, in the
+            error state, readable, and ``terminate()`` calls fmi2Terminate / fmi3Terminate.
         StepFailed
-            When the FMU returns discard, error or fatal, asks to terminate, or leaves a
-            Real output NaN or infinite; the component then enters the error state.
+            When the FMU returns discard (without asking to stop), error or fatal,
+            returns early, or leaves a Real output NaN or infinite; the component then
+            enters the error state.
         """
         if self._lifecycle is not State.STEP_MODE:
             self._require("do_step", State.STEP_MODE)
@@ -242,6 +280,10 @@ class FmuComponent(Component):
         # Rolling back is possible while a saved state exists: then promise nothing.
         final = not (self.can_get_and_set_state and len(self._res.states))
         status = self._step(current_time, step_size, final)
+        if status <= DISCARD:
+            why = self._calls.stop_request(status)
+            if why is not None:
+                raise self._stop_requested(current_time, why, mark)
         if status > 1:
             what = self._what(self._calls.do_step_name, status, mark)
             raise self._step_failed(current_time, status, f"{what} (step {step_size:g} s)")
@@ -258,6 +300,14 @@ class FmuComponent(Component):
                                         f"non-finite output(s) {', '.join(bad)} after "
                                         f"{self._calls.do_step_name}")
         self.time = current_time + step_size
+
+    def _stop_requested(self, current_time: float, why: str, mark: int) -> StopRequested:
+        """Enter the error state (terminate() still ends the FMU); the StopRequested."""
+        self._failure = DISCARD
+        self._lifecycle = State.ERROR
+        said = self._sink.since(mark, least=0)      # the reason may be logged as ok
+        return StopRequested(self.instance_name, current_time,
+                             f"{self.path.name}: {why}" + (f": {said}" if said else ""))
 
     def _step_failed(self, current_time: float, status: int, cause: str) -> StepFailed:
         """Enter the error state; the StepFailed naming the FMU file and the call."""
@@ -277,6 +327,7 @@ class FmuComponent(Component):
             self._lifecycle = State.ERROR
             raise
         self._pending.clear()
+        self._arrays.reset()
         self._failure = None
         self.time = self.start_time
         self._lifecycle = State.INSTANTIATED
@@ -314,14 +365,21 @@ class FmuComponent(Component):
                     if k in self._pending or self._start_value(k) is not None}
         out: dict[tuple[str, int], Any] = {}
         by_type: dict[str, list[int]] = {}
+        elements = self._arrays.elements
         for (_, ref), fmi_type in self._fmi_type.items():
-            by_type.setdefault(fmi_type, []).append(ref)
+            if ref not in elements:
+                by_type.setdefault(fmi_type, []).append(ref)
         for fmi_type, refs in by_type.items():
             block = Block(refs, fmi_type, self._calls, self._component)
             if block.read() > 1:
                 continue          # not readable now; those values stay unknown
             for i, ref in enumerate(refs):
                 out[(COSIM_TYPE[fmi_type], ref)] = to_python(fmi_type, block.c_values[i])
+        if elements:
+            for _, part in self._real_block(list(elements)).parts:
+                if part.read() <= 1:
+                    for ref, value in zip(part.c_refs, part.values, strict=True):
+                        out[("Real", int(ref))] = float(value)
         return out
 
     # ------------------------------------------------------------------ Real values
@@ -333,7 +391,8 @@ class FmuComponent(Component):
         block = self._blocks.get(key)
         if block is None:
             block = real_block(refs, self._fmi_type, self.model_description, self._calls,
-                               self._component, f"{self.instance_name} ({self.path.name})")
+                               self._component, f"{self.instance_name} ({self.path.name})",
+                               self._arrays)
             if len(self._blocks) >= _MAX_CACHED_BLOCKS:
                 self._blocks.clear()
             self._blocks[key] = block
@@ -553,6 +612,22 @@ class FmuComponent(Component):
         self._failure = None
         self.time = state.time
         self._lifecycle = state.lifecycle
+        self._refresh_arrays()
+
+    def _refresh_arrays(self) -> None:
+        """After a restore: what the FMU's settable arrays hold now."""
+        store = self._arrays
+        store.reset()
+        if not store.arrays:
+            return
+        if self._lifecycle is State.INSTANTIATED:
+            for (_, ref), value in self._pending.items():
+                if ref in store.elements:
+                    array, i = store.elements[ref]
+                    store.current[array.value_reference][i] = value
+            return
+        for vr, array in store.arrays.items():
+            store.current[vr] = self._read_real(list(array.refs))
 
     # ------------------------------------------------------------------ helpers
     def parameter_values(self) -> dict[str, Any]:

@@ -18,7 +18,7 @@ import numpy as np
 from ..errors import ConfigurationError
 from ..variables import Causality, ModelDescription, Variability, Variable
 from .calls import FmiCalls
-from .model import COSIM_TYPE
+from .model import COSIM_TYPE, ArrayVariable
 
 
 class Block:
@@ -63,6 +63,88 @@ class Block:
         return self.set_fn(*self.args)
 
 
+class ArrayStore:
+    """The last values written to each settable FMI 3 array, whole.
+
+    FMI 3 reads and writes an array only whole, so setting some elements writes the
+    others as they were: inputs and parameters change only when set from outside, so
+    their start values and what was written since are what the FMU holds.
+
+    Parameters
+    ----------
+    arrays : mapping of str to ArrayVariable
+        The FMU's arrays.
+    """
+
+    def __init__(self, arrays: Mapping[str, ArrayVariable]) -> None:
+        self.arrays = {a.value_reference: a for a in arrays.values()}
+        self.elements = {ref: (a, i) for a in arrays.values() for i, ref in enumerate(a.refs)}
+        self.current: dict[int, np.ndarray] = {}
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the start values (zero where none is given)."""
+        self.current = {vr: np.array(a.start if a.start is not None else [0.0] * a.size)
+                        for vr, a in self.arrays.items()}
+
+
+class ElementBlock:
+    """Elements of FMI 3 arrays of one type, read and written through their arrays.
+
+    The same interface as :class:`Block` (``read``, ``write``, ``values``, ``n``,
+    ``c_refs`` holding the elements' own value references).
+    """
+
+    __slots__ = ("get_fn", "set_fn", "args", "c_refs", "n", "values", "get_name",
+                 "set_name", "is_string", "_full", "_idx", "_slices", "_store")
+
+    def __init__(self, refs: Sequence[int], fmi_type: str, store: ArrayStore,
+                 calls: FmiCalls, component: Any) -> None:
+        self.get_name, self.set_name, ctype = calls.value_functions(fmi_type)
+        self.get_fn = calls.value_function(self.get_name)
+        self.set_fn = calls.value_function(self.set_name)
+        self.n = len(refs)
+        self.c_refs = list(refs)
+        self._store = store
+        arrays: dict[int, int] = {}          # array value reference -> offset in _full
+        total = 0
+        for ref in refs:
+            array = store.elements[ref][0]
+            if array.value_reference not in arrays:
+                arrays[array.value_reference] = total
+                total += array.size
+        self._slices = [(vr, slice(off, off + store.arrays[vr].size))
+                        for vr, off in arrays.items()]
+        self._idx = np.array([arrays[store.elements[r][0].value_reference]
+                              + store.elements[r][1] for r in refs], dtype=np.intp)
+        c_vrs = (ctypes.c_uint * len(arrays))(*arrays)
+        c_full = (ctype * total)()
+        self._full = np.ctypeslib.as_array(c_full)
+        self.args = (ctypes.c_void_p(component), c_vrs, ctypes.c_size_t(len(arrays)),
+                     c_full, ctypes.c_size_t(total))
+        self.values = np.zeros(self.n)
+        self.is_string = False
+
+    def read(self) -> int:
+        """Read the arrays and pick the elements into ``values``; the FMI status."""
+        status = self.get_fn(*self.args)
+        if status <= 1:
+            self.values[:] = self._full[self._idx]
+        return status
+
+    def write(self) -> int:
+        """Write the arrays: ``values`` into their elements, the rest as last written."""
+        current = self._store.current
+        for vr, where in self._slices:
+            self._full[where] = current[vr]
+        self._full[self._idx] = self.values
+        status = self.set_fn(*self.args)
+        if status <= 1:
+            for vr, where in self._slices:
+                current[vr] = self._full[where].astype(float)
+        return status
+
+
 class RealBlock:
     """Real value references as given to get_real/set_real, split by FMI type.
 
@@ -90,24 +172,30 @@ class RealBlock:
 
 def real_block(refs: Sequence[int] | np.ndarray, fmi_types: Mapping[tuple[str, int], str],
                md: ModelDescription, calls: FmiCalls, component: Any,
-               owner: str) -> RealBlock:
+               owner: str, store: ArrayStore | None = None) -> RealBlock:
     """The RealBlock of ``refs``; ConfigurationError naming ``owner`` for a reference
-    that is no Real variable."""
+    that is no Real variable. Array elements (in ``store``) go to an ElementBlock."""
+    elements = store.elements if store is not None else {}
     refs = [int(r) for r in np.atleast_1d(np.asarray(refs))]
     groups: dict[str, list[int]] = {}
     settable_any = settable_step = None
     for pos, ref in enumerate(refs):
         if ("Real", ref) not in fmi_types:
             raise ConfigurationError(f"{owner} has no Real variable with value reference {ref}")
-        groups.setdefault(fmi_types[("Real", ref)], []).append(pos)
+        groups.setdefault(("[]" if ref in elements else "") + fmi_types[("Real", ref)],
+                          []).append(pos)
         var = md.by_reference(ref)
         if settable_any is None and not settable(var, step_mode=False):
             settable_any = ref
         if settable_step is None and not settable(var, step_mode=True):
             settable_step = ref
-    parts = [(np.asarray(pos, dtype=np.intp),
-              Block([refs[p] for p in pos], fmi_type, calls, component))
-             for fmi_type, pos in groups.items()]
+    parts: list[tuple[np.ndarray, Any]] = []
+    for group, pos in groups.items():
+        these = [refs[p] for p in pos]
+        block = (ElementBlock(these, group[2:], store, calls, component)
+                 if group.startswith("[]") and store is not None
+                 else Block(these, group, calls, component))
+        parts.append((np.asarray(pos, dtype=np.intp), block))
     return RealBlock(parts, len(refs), settable_any, settable_step)
 
 

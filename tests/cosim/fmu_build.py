@@ -40,8 +40,10 @@ class Var:
     unit: str | None = None
     description: str = ""
     fmi3_only: bool = False
-    aliases: tuple[str, ...] = ()       # other names of the same variable
+    aliases: tuple[str | tuple[str, str], ...] = ()   # other names: name or (name, displayUnit)
     dimension: int | None = None        # FMI 3 array of this length (FMI 2 leaves it out)
+    shape: tuple[int | str, ...] = ()   # FMI 3 array: a length, or a structural parameter
+    fmi3_type: str | None = None        # FMI 3 type name where not the default of `type`
 
 
 FIRST_ORDER_VARIABLES: tuple[Var, ...] = (
@@ -61,7 +63,23 @@ FIRST_ORDER_VARIABLES: tuple[Var, ...] = (
     Var("label", 11, "String", "parameter", "fixed", "first order lag", None, "a name"),
     Var("time", 12, "Real", "independent", "continuous", None, "s", "simulation time",
         fmi3_only=True),
+    Var("stop_time", 13, "Real", "parameter", "fixed", "1e300", "s",
+        "a step ending after this time asks the importer to stop the simulation"),
 )
+
+#: FMI 3 arrays the C model also serves: y_vec = A u_vec, A fixed 2x2 (row-major start
+#: 1 2 3 4), both vectors sized by the structural parameter n (= 2).
+ARRAY_VARIABLES: tuple[Var, ...] = (
+    Var("n", 17, "Integer", "structuralParameter", "fixed", "2", None, "vector length",
+        fmi3_only=True, fmi3_type="UInt64"),
+    Var("u_vec", 14, "Real", "input", "continuous", "0 0", None, "input vector",
+        fmi3_only=True, shape=("n",)),
+    Var("y_vec", 15, "Real", "output", "continuous", None, None, "A u_vec",
+        fmi3_only=True, shape=("n",)),
+    Var("A", 16, "Real", "parameter", "fixed", "1 2 3 4", None, "gain matrix",
+        fmi3_only=True, shape=(2, 2)),
+)
+ARRAY_OUTPUT_DEPENDENCIES: dict[str, tuple[str, ...] | None] = {"y_vec": ("u_vec",)}
 
 # ModelStructure outputs: name -> names of the inputs it depends on; None = attribute left
 # out (FMI: "depends on all"), () = declared independent of everything.
@@ -87,11 +105,27 @@ def _attrs(**items: object) -> str:
     return " ".join(f"{k}={quoteattr(str(v))}" for k, v in items.items() if v is not None)
 
 
+def _alias(alias: str | tuple[str, str]) -> tuple[str, str | None]:
+    """An alias's name and display unit (None: none given)."""
+    return (alias, None) if isinstance(alias, str) else alias
+
+
 def _units(variables: list[Var]) -> str:
     units = sorted({v.unit for v in variables if v.unit})
     if not units:
         return ""
-    body = "".join(f"    <Unit name={quoteattr(u)}/>\n" for u in units)
+    shown: dict[str, set[str]] = {}
+    for v in variables:
+        for alias in v.aliases:
+            display = _alias(alias)[1]
+            if display and v.unit:
+                shown.setdefault(v.unit, set()).add(display)
+    body = ""
+    for u in units:
+        displays = "".join(f"      <DisplayUnit {_attrs(name=d, factor=1000)}/>\n"
+                           for d in sorted(shown.get(u, ())))
+        body += (f"    <Unit name={quoteattr(u)}>\n{displays}    </Unit>\n" if displays
+                 else f"    <Unit name={quoteattr(u)}/>\n")
     return f"  <UnitDefinitions>\n{body}  </UnitDefinitions>\n"
 
 
@@ -104,8 +138,10 @@ def model_description_fmi2(
     dependencies: dict[str, tuple[str, ...] | None] = FIRST_ORDER_OUTPUT_DEPENDENCIES,
 ) -> str:
     """The FMI 2.0 ``modelDescription.xml`` of the first-order lag."""
-    vars2 = [v for v in variables if not v.fmi3_only and v.dimension is None]
-    vars2 += [Var(a, v.vr, v.type, "local", v.variability, None, v.unit, f"alias of {v.name}")
+    vars2 = [v for v in variables
+             if not v.fmi3_only and v.dimension is None and not v.shape]
+    vars2 += [Var(_alias(a)[0], v.vr, v.type, "local", v.variability, None, v.unit,
+                  f"alias of {v.name}")
               for v in list(vars2) for a in v.aliases]   # FMI 2 aliases share a reference
     index = {v.name: i + 1 for i, v in enumerate(vars2)}
     interfaces = ""
@@ -159,12 +195,16 @@ def model_description_fmi3(
     vr = {v.name: v.vr for v in variables}
     items = []
     for v in variables:
-        tag = _FMI3_TYPES[v.type]
+        tag = v.fmi3_type or _FMI3_TYPES[v.type]
         common = dict(name=v.name, valueReference=v.vr, causality=v.causality,
                       variability=v.variability, description=v.description or None)
-        children = "".join(f"      <Dimension {_attrs(start=v.dimension)}/>\n"
-                           for _ in range(v.dimension is not None))
-        children += "".join(f"      <Alias {_attrs(name=a)}/>\n" for a in v.aliases)
+        shape = v.shape or ((v.dimension,) if v.dimension is not None else ())
+        children = "".join(
+            f"      <Dimension {_attrs(valueReference=vr[d])}/>\n" if isinstance(d, str)
+            else f"      <Dimension {_attrs(start=d)}/>\n" for d in shape)
+        children += "".join(
+            f"      <Alias {_attrs(name=_alias(a)[0], displayUnit=_alias(a)[1])}/>\n"
+            for a in v.aliases)
         if v.type == "String":
             items.append(f"    <String {_attrs(**common)}>\n"
                          f"      <Start {_attrs(value=v.start)}/>\n{children}    </String>\n")
@@ -232,6 +272,7 @@ def build_first_order(
     can_get_and_set_state: bool = True,
     library: bytes | None = None,
     variables: tuple[Var, ...] = FIRST_ORDER_VARIABLES,
+    dependencies: dict[str, tuple[str, ...] | None] = FIRST_ORDER_OUTPUT_DEPENDENCIES,
 ) -> Path:
     """Build the first-order-lag C FMU into ``directory``; return the ``.fmu`` path.
 
@@ -249,7 +290,10 @@ def build_first_order(
         A library compiled earlier by :func:`compile_first_order` (saves a compile).
     variables : tuple of Var
         The model description's variables (extra aliases or arrays for some tests); the
-        C model knows only those of :data:`FIRST_ORDER_VARIABLES`.
+        C model knows those of :data:`FIRST_ORDER_VARIABLES` and, in FMI 3, the arrays
+        of :data:`ARRAY_VARIABLES`.
+    dependencies : dict
+        ModelStructure outputs: name -> the inputs it depends on (None: all).
     """
     if fmi_version not in (2, 3):
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
@@ -259,11 +303,11 @@ def build_first_order(
         library = compile_first_order(fmi_version, model_identifier, directory / "build")
     if fmi_version == 2:
         xml = model_description_fmi2(model_identifier, can_get_and_set_state,
-                                     variables=variables)
+                                     variables=variables, dependencies=dependencies)
         binary = f"binaries/{fmpy.platform}/{model_identifier}{fmpy.sharedLibraryExtension}"
     else:
         xml = model_description_fmi3(model_identifier, can_get_and_set_state,
-                                     variables=variables)
+                                     variables=variables, dependencies=dependencies)
         binary = (f"binaries/{fmpy.platform_tuple}/"
                   f"{model_identifier}{fmpy.sharedLibraryExtension}")
     return write_fmu(directory / f"{model_identifier}.fmu",

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim import Component, LifecycleError, Master, StepFailed, real
+from cosim import Component, LifecycleError, Master, StepFailed, StopRequested, real
 from cosim.errors import AlgebraicLoopError, ConfigurationError
 from cosim.fmu import FmuComponent, FmuCopyError, FmuError
 from tests.cosim import fmu_build
@@ -98,23 +98,160 @@ def test_model_description_comes_from_the_fmu(fmu):
     assert md.depends_directly("yu", "u") and not md.depends_directly("y", "u")
 
 
+def with_aliases(**aliases: tuple) -> tuple[fmu_build.Var, ...]:
+    """The test model's variables, with extra alias names for some of them."""
+    return tuple(fmu_build.Var(**{**v.__dict__, "aliases": aliases[v.name]})
+                 if v.name in aliases else v for v in fmu_build.FIRST_ORDER_VARIABLES)
+
+
 @pytest.mark.parametrize("version", [2, 3])
 def test_aliases_and_arrays(built, tmp_path, own_tmp, version):
-    variables = tuple(
-        fmu_build.Var(**{**v.__dict__, "aliases": ("y_alias",)}) if v.name == "y" else v
-        for v in fmu_build.FIRST_ORDER_VARIABLES
-    ) + (fmu_build.Var("gains", 20, "Real", "local", "continuous", None, None, "an array",
-                       fmi3_only=True, dimension=3),)
+    variables = with_aliases(y=("y_alias",)) + (
+        fmu_build.Var("gains", 20, "Integer", "local", "discrete", None, None,
+                      "an Int32 array (not carried)", fmi3_only=True, dimension=3),)
     p = fmu_build.build_first_order(tmp_path, version, library=built[f"library{version}"],
                                     variables=variables)
     fmu = started(FmuComponent(p), u=1.0)
     assert fmu.aliases == {"y_alias": "y"}
-    assert not fmu.model_description.has("y_alias")
+    md = fmu.model_description
+    assert md.has("y_alias") and "y_alias" not in md.names()
+    assert md.variable("y_alias") is md.variable("y")
+    assert md.aliases["y_alias"].variable == "y"
     assert fmu.skipped_variables == (["gains"] if version == 3 else [])
     fmu.do_step(0.0, 0.5)
     assert fmu.get("y_alias") == fmu.get("y") == pytest.approx(lag(0.0, 1.0, 1.0, 0.5))
     assert fmu.variable("y_alias").name == "y"
     fmu.terminate()
+
+
+def test_fmi3_aliases_resolve_everywhere_with_their_display_unit(built, tmp_path, own_tmp):
+    variables = with_aliases(y=("level",), u=("command",),
+                             fail_time=(("deadline", "ms"), "fail_after"))
+    p = fmu_build.build_first_order(tmp_path, 3, library=built["library3"],
+                                    variables=variables)
+    plant = FmuComponent(p)
+    md = plant.model_description
+    deadline = md.aliases["deadline"]
+    assert (deadline.variable, deadline.display_unit) == ("fail_time", "ms")
+    assert md.aliases["fail_after"].display_unit == ""
+    assert md.variable("deadline").unit == "s"               # values stay in the unit
+    for alias, name in [("level", "y"), ("command", "u"), ("deadline", "fail_time")]:
+        assert md.variable(alias).value_reference == md.variable(name).value_reference
+        assert plant.value_reference(alias) == plant.value_reference(name)
+    assert plant.aliases == {"level": "y", "command": "u", "deadline": "fail_time",
+                             "fail_after": "fail_time"}
+    master = Master({"plant": plant, "controller": PController(3.0, 1.0)},
+                    [("plant.level", "controller.y"), ("controller.u", "plant.command")],
+                    step_size=0.1)
+    assert [str(c) for c in master.connections] == ["plant.y -> controller.y",
+                                                    "controller.u -> plant.u"]
+    master.set("plant.deadline", 0.25)
+    assert master.get("plant.fail_time") == 0.25
+    with pytest.raises(ConfigurationError, match="driven by the connection"):
+        master.set("plant.command", 1.0)
+    rec = master.add_recorder(["plant.level", "plant.y"])
+    master.initialize()
+    master.run(0.2)
+    data = rec.arrays()
+    assert np.array_equal(data["plant.level"], data["plant.y"])
+    assert master.get("plant.level") == plant.get("y")
+    with pytest.raises(StepFailed):
+        master.step()                              # deadline (fail_time) 0.25 s
+    master.terminate()
+
+
+# ---------------------------------------------------------------------- FMI 3 arrays
+@pytest.fixture
+def array_fmu(built, tmp_path) -> Path:
+    """The FMI 3 lag with the arrays y_vec = A u_vec (A 2x2, vectors sized by n)."""
+    deps = {**fmu_build.FIRST_ORDER_OUTPUT_DEPENDENCIES, **fmu_build.ARRAY_OUTPUT_DEPENDENCIES}
+    return fmu_build.build_first_order(
+        tmp_path, 3, library=built["library3"],
+        variables=fmu_build.FIRST_ORDER_VARIABLES + fmu_build.ARRAY_VARIABLES,
+        dependencies=deps)
+
+
+def test_fmi3_array_elements_are_variables(array_fmu, own_tmp):
+    fmu = FmuComponent(array_fmu)
+    md = fmu.model_description
+    assert fmu.skipped_variables == []
+    names = md.names()
+    assert names[names.index("n"):] == ["n", "u_vec[1]", "u_vec[2]", "y_vec[1]", "y_vec[2]",
+                                        "A[1,1]", "A[1,2]", "A[2,1]", "A[2,2]"]
+    a = fmu.arrays["A"]
+    assert (a.shape, a.elements, a.start) == ((2, 2), ("A[1,1]", "A[1,2]", "A[2,1]",
+                                                       "A[2,2]"), (1.0, 2.0, 3.0, 4.0))
+    assert fmu.arrays["u_vec"].shape == (2,)                 # from the structural n
+    refs = [md.variable(n).value_reference for n in md.names()]
+    assert len(set(refs)) == len(refs)
+    assert md.variable("A[1,2]").start == 2.0
+    assert md.variable("u_vec[2]").causality.value == "input"
+    assert md.feedthrough["y_vec[1]"] == frozenset({"u_vec[1]", "u_vec[2]"})
+    fmu.set("A[1,2]", 5.0)                                   # the other three keep theirs
+    assert fmu.get("A[1,2]") == 5.0 and fmu.get("A[2,1]") == 3.0
+    started(fmu)
+    np.testing.assert_array_equal(
+        fmu.get_real([md.variable(f"A[{i},{j}]").value_reference
+                      for i in (1, 2) for j in (1, 2)]), [1.0, 5.0, 3.0, 4.0])
+    fmu.set("u_vec[1]", 1.0)
+    fmu.set("u_vec[2]", 2.0)
+    fmu.set("u_vec[1]", 3.0)                                 # u_vec[2] stays 2
+    assert (fmu.get("y_vec[1]"), fmu.get("y_vec[2]")) == (1 * 3 + 5 * 2, 3 * 3 + 4 * 2)
+    snap = fmu.get_state()
+    fmu.set("u_vec[2]", 0.0)
+    fmu.set_state(snap)
+    fmu.set("u_vec[1]", 1.0)                                 # u_vec[2] is 2 again
+    assert fmu.get("y_vec[2]") == 3 * 1 + 4 * 2
+    with pytest.raises(LifecycleError, match="'A\\[1,1\\]'.*only be set before"):
+        fmu.set("A[1,1]", 0.0)
+    with pytest.raises(ConfigurationError, match="'y_vec\\[1\\]' is output"):
+        fmu.set("y_vec[1]", 0.0)
+    fmu.do_step(0.0, 0.1)
+    fmu.terminate()
+    assert fmu.get("y_vec[1]") == 1 + 5 * 2                  # read at termination
+    assert list(own_tmp.iterdir()) == []
+
+
+def test_fmi3_array_elements_connect_and_record(array_fmu, own_tmp):
+    plant = FmuComponent(array_fmu)
+    master = Master({"plant": plant, "controller": PController(3.0, 1.0)},
+                    [("plant.y", "controller.y"), ("controller.u", "plant.u_vec[1]")],
+                    step_size=0.1)
+    assert master.connections[1].input == "u_vec[1]"
+    master.set("plant.u_vec[2]", 0.5)
+    rec = master.add_recorder(["plant.y_vec*", "controller.u"])
+    assert rec.names == ["plant.y_vec[1]", "plant.y_vec[2]", "controller.u"]
+    # the master reads "[" in a recorded name as a glob: one element is "name[[]i]"
+    one = master.add_recorder(["plant.y_vec[[]2]"])
+    assert one.names == ["plant.y_vec[2]"]
+    master.initialize()
+    master.run(0.3)
+    data = rec.arrays()
+    u = data["controller.u"]
+    # y_vec = A (u, 0.5), u the controller's output moved into u_vec[1] at each step
+    np.testing.assert_allclose(data["plant.y_vec[1]"][1:], 1 * u[1:] + 2 * 0.5)
+    np.testing.assert_allclose(data["plant.y_vec[2]"][1:], 3 * u[1:] + 4 * 0.5)
+    assert np.array_equal(one.arrays()["plant.y_vec[2]"], data["plant.y_vec[2]"])
+    assert master.get("plant.u_vec[1]") == u[-1]
+    master.terminate()
+
+
+def test_fmi3_array_sized_by_a_tunable_structural_parameter_is_refused(built, tmp_path,
+                                                                         own_tmp):
+    variables = tuple(fmu_build.Var(**{**v.__dict__, "variability": "tunable"})
+                      if v.name == "n" else v for v in fmu_build.ARRAY_VARIABLES)
+    p = fmu_build.build_first_order(
+        tmp_path, 3, library=built["library3"],
+        variables=fmu_build.FIRST_ORDER_VARIABLES + variables,
+        dependencies={**fmu_build.FIRST_ORDER_OUTPUT_DEPENDENCIES,
+                      **fmu_build.ARRAY_OUTPUT_DEPENDENCIES})
+    with pytest.raises(FmuError) as info:
+        FmuComponent(p)
+    message = str(info.value)
+    assert "\n" not in message
+    assert "array 'u_vec'" in message and "'n' (tunable)" in message
+    assert "after configuration mode" in message
+    assert list(own_tmp.iterdir()) == []
 
 
 def test_fmi3_has_its_independent_time_variable(built, own_tmp):
@@ -187,7 +324,8 @@ def test_get_and_set_by_name_every_type(fmu):
     assert isinstance(fmu.get("steps"), int) and isinstance(fmu.get("k"), float)
     fmu.exit_initialization_mode()
     assert fmu.parameter_values() == {"k": 2.0, "y0": 0.0, "d": 0.5, "fail_time": 1e300,
-                                      "fail_status": 3, "label": "lag one"}
+                                      "fail_status": 3, "label": "lag one",
+                                      "stop_time": 1e300}
 
 
 def test_wrong_values_and_names_are_refused(fmu):
@@ -362,6 +500,97 @@ def test_failed_step_without_rollback_can_reset(path, own_tmp):
     fmu.do_step(0.0, 0.1)
     assert fmu.get("steps") == 1
     fmu.terminate()
+
+
+# ---------------------------------------------------------------------- stop requests
+def test_fmu_asking_to_stop_raises_stop_requested(path, own_tmp):
+    fmu = started(FmuComponent(path, "plant"), stop_time=0.3, u=1.0)
+    version = fmu.fmi_version[0]
+    for i in range(3):
+        fmu.do_step(i * 0.1, 0.1)
+    with pytest.raises(StopRequested) as info:
+        fmu.do_step(fmu.time, 0.1)
+    stop = info.value
+    assert not isinstance(stop, StepFailed)
+    assert (stop.component, stop.time) == ("plant", pytest.approx(0.3))
+    assert str(stop).startswith("plant asked to stop the simulation at t = 0.3 s: ")
+    assert "\n" not in str(stop)
+    flag = ("fmi2Discard with fmi2Terminated true" if version == "2"
+            else "terminateSimulation")
+    assert flag in stop.message and path.name in stop.message
+    assert "stop_time = 0.3 s reached" in stop.message     # what the FMU logged
+    assert pickle.loads(pickle.dumps(stop)).message == stop.message
+    assert fmu.time == pytest.approx(0.3)                   # the step was not taken
+    assert fmu.lifecycle.value == "error"
+    assert fmu.get("steps") == 3
+    assert fmu.get("y") == pytest.approx(lag(0.0, 1.0, 1.0, 0.3), rel=1e-13)
+    with pytest.raises(LifecycleError, match="do_step.*error"):
+        fmu.do_step(fmu.time, 0.1)
+    fmu.terminate()                                         # fmi2Terminate / fmi3Terminate
+    assert fmu.get("steps") == 3                            # final values kept
+    assert list(own_tmp.iterdir()) == []
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_master_ends_the_run_where_an_fmu_asks_to_stop(path, own_tmp, algorithm):
+    h = 0.02
+    plant = FmuComponent(path)
+    master = Master({"plant": plant, "controller": PController(3.0, 1.0)},
+                    [("plant.y", "controller.y"), ("controller.u", "plant.u")], step_size=h,
+                    algorithm=algorithm)
+    master.set("plant.stop_time", 0.1)
+    rec = master.add_recorder(["plant.y", "controller.u"])
+    master.initialize(0.0, 1.0)
+    calls = []
+    master.run(1.0, callback=calls.append, callback_every=2)   # returns normally
+    assert master.time == pytest.approx(0.1)
+    assert master.step_index == 5
+    assert len(calls) == 2
+    name, t, message = master.stopped_by
+    assert (name, t) == ("plant", pytest.approx(0.1))
+    assert "stop_time = 0.1 s reached" in message
+    data = rec.arrays()
+    assert len(data["plant.y"]) == 6                        # t = 0, 0.02, ..., 0.1
+    np.testing.assert_allclose(data["time"], np.arange(6) * h, atol=1e-12)
+    assert data["plant.y"][-1] == pytest.approx(master.get("plant.y"), rel=1e-13)
+    with pytest.raises(LifecycleError, match="plant asked to stop the simulation at t = 0.1"):
+        master.step()
+    with pytest.raises(LifecycleError, match=r"run\(\) after plant asked to stop"):
+        master.run(2.0)
+    master.terminate()
+    assert list(own_tmp.iterdir()) == []
+
+
+def test_master_step_raises_the_stop_request_and_restore_goes_on(path, own_tmp):
+    plant = FmuComponent(path)
+    master = Master({"plant": plant}, step_size=0.1)
+    master.set("plant.stop_time", 0.25)
+    master.initialize()
+    snap = master.snapshot()
+    master.step()
+    master.step()
+    with pytest.raises(StopRequested) as info:
+        master.step()
+    assert (info.value.component, info.value.time) == ("plant", pytest.approx(0.2))
+    assert master.stopped_by[:2] == ("plant", pytest.approx(0.2))
+    master.restore(snap)
+    assert master.stopped_by is None
+    master.step()
+    assert master.time == pytest.approx(0.1)
+    master.terminate()
+
+
+def test_discard_without_terminate_stays_step_failed(path, own_tmp):
+    plant = FmuComponent(path)
+    master = Master({"plant": plant}, step_size=0.1)
+    master.set("plant.fail_time", 0.25)          # fail_status 2: fmi2Discard / fmi3Discard
+    master.initialize()
+    with pytest.raises(StepFailed, match=r"DoStep returned fmi[23]Discard") as info:
+        master.run(1.0)
+    assert not isinstance(info.value, StopRequested)
+    assert master.stopped_by is None
+    assert master.time == pytest.approx(0.2)
+    master.terminate()
 
 
 def test_non_finite_output_is_a_failed_step(fmu):

@@ -114,8 +114,9 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     Instance *inst = c;
     REQUIRE("fmi2GetReal", READABLE);
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] >= N_REAL) return no_variable(inst, "Real", vr[i]);
-        value[i] = model_real(&inst->data, vr[i]);
+        if (vr[i] == VR_STOP_TIME) value[i] = inst->data.stop_time;
+        else if (vr[i] >= N_REAL) return no_variable(inst, "Real", vr[i]);
+        else value[i] = model_real(&inst->data, vr[i]);
     }
     return fmi2OK;
 }
@@ -158,6 +159,10 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                        const fmi2Real value[]) {
     Instance *inst = c;
     for (size_t i = 0; i < n; i++) {
+        if (vr[i] == VR_STOP_TIME && mode_is(&inst->data, IN(INSTANTIATED) | IN(INITIALIZATION))) {
+            inst->data.stop_time = value[i];
+            continue;
+        }
         if (vr[i] >= N_REAL || !model_real_settable(&inst->data, vr[i]))
             return no_variable(inst, "Real", vr[i]);
         inst->data.real[vr[i]] = value[i];
@@ -273,6 +278,11 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
         return fmi2Error;
     }
     int failed = model_step(&inst->data, t, h);
+    if (failed == STATUS_STOP) {
+        say(inst, fmi2Discard, "stop_time = %g s reached, asking to terminate",
+            inst->data.stop_time);
+        return fmi2Discard;
+    }
     if (failed) {
         say(inst, (fmi2Status)failed, "step [%g, %g] s passes fail_time = %g s", t, t + h,
             inst->data.real[VR_FAIL_TIME]);
@@ -301,9 +311,9 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Int
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
-    (void)c;
+    Instance *inst = c;
     if (s != fmi2Terminated) return fmi2Discard;
-    *value = fmi2False;
+    *value = inst->data.stop_requested ? fmi2True : fmi2False;
     return fmi2OK;
 }
 

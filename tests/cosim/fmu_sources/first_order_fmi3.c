@@ -129,15 +129,36 @@ fmi3Status fmi3Reset(fmi3Instance instance) {
     return fmi3OK;
 }
 
+/* Values of the Float64 variable vr at values[*k...]; 0 when vr is none. */
+static int get_float64(Instance *inst, fmi3ValueReference vr, fmi3Float64 values[], size_t *k,
+                       size_t n_values) {
+    const Data *d = &inst->data;
+    size_t size = vr == VR_U_VEC || vr == VR_Y_VEC ? N_VEC : vr == VR_A ? N_VEC * N_VEC : 1;
+    if (*k + size > n_values) return 0;
+    if (vr == VR_TIME) values[*k] = d->time;
+    else if (vr == VR_STOP_TIME) values[*k] = d->stop_time;
+    else if (vr == VR_U_VEC) memcpy(values + *k, d->u_vec, sizeof d->u_vec);
+    else if (vr == VR_A) memcpy(values + *k, d->a, sizeof d->a);
+    else if (vr == VR_Y_VEC) {
+        for (int i = 0; i < N_VEC; i++) {
+            values[*k + i] = 0.0;
+            for (int j = 0; j < N_VEC; j++) values[*k + i] += d->a[i * N_VEC + j] * d->u_vec[j];
+        }
+    }
+    else if (vr < N_REAL) values[*k] = model_real(d, vr);
+    else return 0;
+    *k += size;
+    return 1;
+}
+
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
                           fmi3Float64 values[], size_t n_values) {
     Instance *inst = instance;
+    size_t k = 0;
     REQUIRE("fmi3GetFloat64", READABLE);
-    if (n_values < n) return fmi3Error;
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] == VR_TIME) values[i] = inst->data.time;
-        else if (vr[i] < N_REAL) values[i] = model_real(&inst->data, vr[i]);
-        else return no_variable(inst, "Float64", vr[i]);
+        if (!get_float64(inst, vr[i], values, &k, n_values))
+            return no_variable(inst, "Float64", vr[i]);
     }
     return fmi3OK;
 }
@@ -182,11 +203,27 @@ fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference vr[], s
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
                           const fmi3Float64 values[], size_t n_values) {
     Instance *inst = instance;
-    if (n_values < n) return fmi3Error;
+    int configurable = mode_is(&inst->data, IN(INSTANTIATED) | IN(INITIALIZATION));
+    size_t k = 0;
     for (size_t i = 0; i < n; i++) {
+        if (vr[i] == VR_U_VEC && k + N_VEC <= n_values) {
+            memcpy(inst->data.u_vec, values + k, sizeof inst->data.u_vec);
+            k += N_VEC;
+            continue;
+        }
+        if (vr[i] == VR_A && configurable && k + N_VEC * N_VEC <= n_values) {
+            memcpy(inst->data.a, values + k, sizeof inst->data.a);
+            k += N_VEC * N_VEC;
+            continue;
+        }
+        if (k >= n_values) return fmi3Error;
+        if (vr[i] == VR_STOP_TIME && configurable) {
+            inst->data.stop_time = values[k++];
+            continue;
+        }
         if (vr[i] >= N_REAL || !model_real_settable(&inst->data, vr[i]))
             return no_variable(inst, "Float64", vr[i]);
-        inst->data.real[vr[i]] = values[i];
+        inst->data.real[vr[i]] = values[k++];
     }
     return fmi3OK;
 }
@@ -248,7 +285,18 @@ NO_VARIABLES(Int16, fmi3Int16)
 NO_VARIABLES(UInt16, fmi3UInt16)
 NO_VARIABLES(UInt32, fmi3UInt32)
 NO_VARIABLES(Int64, fmi3Int64)
-NO_VARIABLES(UInt64, fmi3UInt64)
+NO_VARIABLES_SET(UInt64, fmi3UInt64)
+
+fmi3Status fmi3GetUInt64(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
+                         fmi3UInt64 values[], size_t n_values) {
+    Instance *inst = instance;
+    if (n_values < n) return fmi3Error;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] != VR_N) return no_variable(inst, "UInt64", vr[i]);
+        values[i] = N_VEC;
+    }
+    return fmi3OK;
+}
 
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
                          size_t sizes[], fmi3Binary values[], size_t n_values) {
@@ -498,6 +546,11 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 t, fmi3Float64 h,
         return fmi3Error;
     }
     int failed = model_step(&inst->data, t, h);
+    if (failed == STATUS_STOP) {
+        say(inst, fmi3OK, "stop_time = %g s reached, asking to terminate", inst->data.stop_time);
+        *terminate = fmi3True;
+        return fmi3OK;
+    }
     if (failed) {
         say(inst, (fmi3Status)failed, "step [%g, %g] s passes fail_time = %g s", t, t + h,
             inst->data.real[VR_FAIL_TIME]);

@@ -6,7 +6,9 @@
  * stepped exactly under a held input: y(t + h) = u + (y(t) - u) * exp(-k h).
  * Outputs: y; yu = y + d * u (direct feedthrough on u); z = 2 y; steps (number of
  * completed steps).  The Boolean input `hold` freezes y.  A step that would end after
- * `fail_time` returns `fail_status` (2 = discard, 3 = error) and changes nothing.
+ * `fail_time` returns `fail_status` (2 = discard, 3 = error) and changes nothing.  A step
+ * that would end after `stop_time` changes nothing and asks the importer to stop the
+ * simulation (FMI 2: fmi2Discard with fmi2Terminated true; FMI 3: terminateSimulation).
  *
  * Value references are unique over all types (as FMI 3 requires; FMI 2 allows it) and
  * must match the variable table in tests/cosim/fmu_build.py.  The FMI 2 and FMI 3
@@ -25,11 +27,16 @@ enum {
     VR_STEPS = N_REAL, VR_FAIL_STATUS,                                 /* Integer / Int32 */
     VR_HOLD,                                                           /* Boolean */
     VR_LABEL,                                                          /* String */
-    VR_TIME                                                            /* FMI 3: independent */
+    VR_TIME,                                                           /* FMI 3: independent */
+    VR_STOP_TIME,                                                      /* Real, kept apart */
+    /* FMI 3 arrays, declared only by the array tests: y_vec = A u_vec, n sizes both */
+    VR_U_VEC, VR_Y_VEC, VR_A, VR_N
 };
+#define N_VEC 2
 #define LABEL_SIZE 128
 #define STATUS_DISCARD 2
 #define STATUS_ERROR 3
+#define STATUS_STOP (-1)
 
 typedef enum { INSTANTIATED, INITIALIZATION, STEP, TERMINATED, FAILED } Mode;
 
@@ -44,6 +51,10 @@ typedef struct {
     int hold;
     char label[LABEL_SIZE];
     double time;
+    double stop_time;
+    int stop_requested;
+    double u_vec[N_VEC];
+    double a[N_VEC * N_VEC];   /* row-major */
     Mode mode;
 } Data;
 
@@ -59,6 +70,8 @@ static void model_start(Data *d) {
     d->real[VR_K] = 1.0;
     d->real[VR_D] = 0.5;
     d->real[VR_FAIL_TIME] = 1e300;
+    d->stop_time = 1e300;
+    for (int i = 0; i < N_VEC * N_VEC; i++) d->a[i] = i + 1.0;
     d->fail_status = STATUS_DISCARD;
     snprintf(d->label, LABEL_SIZE, "%s", "first order lag");
     d->mode = INSTANTIATED;
@@ -89,6 +102,10 @@ static int model_step(Data *d, double t, double h) {
     if (t + h > d->real[VR_FAIL_TIME]) {
         if (d->fail_status == STATUS_ERROR) d->mode = FAILED;
         return d->fail_status;
+    }
+    if (t + h > d->stop_time + 1e-9 * fmax(1.0, fabs(d->stop_time))) {
+        d->stop_requested = 1;
+        return STATUS_STOP;
     }
     if (!d->hold) {
         double u = d->real[VR_U];
