@@ -214,7 +214,7 @@ def test_every_subcommand_is_a_module_the_entry_point_lists(capsys):
 
     names = [c.NAME for c in commands.COMMANDS]
     assert names == ["run", "demo", "info", "train", "evaluate", "select", "results",
-                     "figures", "animate"]
+                     "figures", "animate", "export-fmu"]
     for command in commands.COMMANDS:
         assert command.HELP and callable(command.add_arguments) and callable(command.main)
     with pytest.raises(SystemExit) as info:
@@ -237,3 +237,22 @@ def test_the_commands_import_no_cycle_and_building_the_parser_loads_no_torch():
                          text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
+
+
+def test_run_of_an_fmu_that_asks_to_stop_ends_cleanly_with_the_reason(tmp_path, capsys):
+    from tests.cosim import fmu_build
+
+    if fmu_build.c_compiler() is None:
+        pytest.skip("building the C test FMU needs a C compiler")
+    fmu = fmu_build.build_first_order(tmp_path / "build", fmi_version=2)
+    scenario = tmp_path / "lag.toml"
+    scenario.write_text(
+        f'[simulation]\nstep_size = 0.01\nstop_time = 1.0\n'
+        f'[components.plant]\nfmu = "{fmu}"\nparameters = {{ stop_time = 0.3 }}\n'
+        f'[inputs]\n"plant.u" = 1.0\n[record]\nvariables = ["plant.y"]\n')
+    assert cli.main(["run", str(scenario), "--out", str(tmp_path / "runs")]) == 0
+    out = capsys.readouterr().out
+    assert "lag: stopped" in out and "plant asked to stop the simulation at t = 0.3 s" in out
+    folder = Path(out.strip().splitlines()[-1])
+    summary = json.loads((folder / "summary.json").read_text())
+    assert summary["status"] == "stopped" and summary["sim_time"] == pytest.approx(0.3)
