@@ -70,6 +70,7 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int | str, s
     from agent.progress import episode_progress
 
     from .figures import episode_figures
+    from .report import write_report
     from .results import make_run_folder
 
     everyone = episodes == ALL
@@ -93,6 +94,7 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int | str, s
     write_atomic(folder / "summary.json",
                  json.dumps(evaluation_summary(report), indent=2) + "\n")
     episode_figures({Path(policy_name).stem: folder}, folder)
+    write_report(folder)
     return folder, report
 
 

@@ -274,6 +274,9 @@ def write_results(
     if rigs:
         summary["rigs"] = rigs
     write_atomic(folder / "summary.json", json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    from .report import write_report
+
+    write_report(folder)
     return summary
 
 

@@ -7,7 +7,19 @@ int``; it imports its heavy parts inside ``main``. The entry point
 
 from __future__ import annotations
 
-from . import animate, demo, evaluate, export_fmu, figures, info, results, run, select, train
+from . import (
+    animate,
+    demo,
+    evaluate,
+    export_fmu,
+    figures,
+    info,
+    report,
+    results,
+    run,
+    select,
+    train,
+)
 
 #: Every subcommand module, as ``laelaps --help`` lists them.
-COMMANDS = (run, demo, info, train, evaluate, select, results, figures, animate, export_fmu)
+COMMANDS = (run, demo, info, train, evaluate, select, results, figures, animate, export_fmu, report)

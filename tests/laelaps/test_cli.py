@@ -69,8 +69,8 @@ def test_run_writes_the_whole_result_folder(tmp_path, capsys):
     assert folder.parent == (tmp_path / "runs").resolve()
     assert re.fullmatch(r"walk-\d{8}-\d{6}", folder.name)
     assert sorted(p.name for p in folder.iterdir()) == [
-        "body-position.png", "scenario.toml", "signals.csv", "signals.npz", "summary.json",
-        "torque.png"]
+        "body-position.png", "report.html", "scenario.toml", "signals.csv", "signals.npz",
+        "summary.json", "torque.png"]
 
     summary = json.loads((folder / "summary.json").read_text())
     # the body moves 0.5 m/s for 2 s along x on a 10 degree ramp: 1 m / cos(10 deg)
@@ -214,7 +214,7 @@ def test_every_subcommand_is_a_module_the_entry_point_lists(capsys):
 
     names = [c.NAME for c in commands.COMMANDS]
     assert names == ["run", "demo", "info", "train", "evaluate", "select", "results",
-                     "figures", "animate", "export-fmu"]
+                     "figures", "animate", "export-fmu", "report"]
     for command in commands.COMMANDS:
         assert command.HELP and callable(command.add_arguments) and callable(command.main)
     with pytest.raises(SystemExit) as info:
