@@ -160,7 +160,17 @@ def _short(path: Path, start: Path) -> str:
 
 
 def load_toml(path: Path) -> dict[str, Any]:
-    """The TOML data of one file; a ScenarioError (with the line) if it cannot be read."""
+    """The TOML data of one file; a ScenarioError (with the line) if it cannot be read.
+
+    An ``.ssp`` file (an SSP 1.0 system of FMUs) gives the same data, read by
+    :func:`cosim.ssp.ssp_to_data`."""
+    if path.suffix.lower() == ".ssp" and path.is_file():
+        from ..ssp import SspError, ssp_to_data
+
+        try:
+            return ssp_to_data(path)
+        except SspError as exc:
+            raise ScenarioError(path, None, str(exc).removeprefix(f"{path}: ")) from None
     try:
         raw = path.read_bytes()
     except FileNotFoundError:

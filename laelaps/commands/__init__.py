@@ -12,6 +12,7 @@ from . import (
     demo,
     evaluate,
     export_fmu,
+    export_ssp,
     figures,
     info,
     report,
@@ -22,4 +23,5 @@ from . import (
 )
 
 #: Every subcommand module, as ``laelaps --help`` lists them.
-COMMANDS = (run, demo, info, train, evaluate, select, results, figures, animate, export_fmu, report)
+COMMANDS = (run, demo, info, train, evaluate, select, results, figures, animate, export_fmu,
+            export_ssp, report)
