@@ -25,6 +25,8 @@ from controller import LaelapsController  # noqa: E402
 from cosim import FmuComponent, Master  # noqa: E402
 from cosim.master import matching_connections  # noqa: E402
 from laelaps.fmu_export import export_fmu  # noqa: E402
+from laelaps.libcosim_run import run_in_libcosim  # noqa: E402
+from laelaps.options import CliError  # noqa: E402
 from plant import MinimalPlant  # noqa: E402
 
 OPTIONS = {"terrain": "ramp", "ramp_angle_deg": 10.0, "rolling_toes": True,
@@ -50,34 +52,11 @@ def ours(comps: dict) -> tuple[float, np.ndarray]:
 
 def libcosim(controller_fmu: Path, plant_fmu: Path) -> tuple[float, np.ndarray] | None:
     try:
-        from libcosimpy.CosimEnums import CosimVariableCausality
-        from libcosimpy.CosimExecution import CosimExecution
-        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-        from libcosimpy.CosimObserver import CosimObserver
-        from libcosimpy.CosimSlave import CosimLocalSlave
-    except ImportError:
-        return None
-    log_output_level(CosimLogLevel.ERROR)
-    ex = CosimExecution.from_step_size(step_size=int(round(STEP * 1e9)))
-    ci = ex.add_local_slave(CosimLocalSlave(fmu_path=str(controller_fmu),
-                                            instance_name="controller"))
-    pi = ex.add_local_slave(CosimLocalSlave(fmu_path=str(plant_fmu), instance_name="plant"))
-    c = {v.name.decode(): v for v in ex.slave_variables(ci)}
-    p = {v.name.decode(): v for v in ex.slave_variables(pi)}
-    out, inp = CosimVariableCausality.OUTPUT.value, CosimVariableCausality.INPUT.value
-    for (src, a, b), dst in (((ci, c, p), pi), ((pi, p, c), ci)):
-        for name, var in a.items():
-            if var.causality == out and name in b and b[name].causality == inp:
-                ex.connect_real_variables(src, var.reference, dst, b[name].reference)
-    observer = CosimObserver.create_last_value()
-    ex.add_observer(observer)
-    refs = [p[n].reference for n in POSE]
-    rows = []
-    began = time.perf_counter()
-    for _ in range(STEPS):
-        ex.step()
-        rows.append(observer.last_real_values(pi, refs))
-    return time.perf_counter() - began, np.array(rows)
+        rows, wall = run_in_libcosim({"controller": controller_fmu, "plant": plant_fmu}, None,
+                                     [f"plant.{n}" for n in POSE], STEP, STEPS)
+    except CliError:
+        return None            # libcosimpy is not installed
+    return wall, rows
 
 
 def main() -> None:

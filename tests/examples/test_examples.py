@@ -230,3 +230,12 @@ def test_bench_conditioning_refuses_bad_input(capsys):
         with pytest.raises(SystemExit):
             bench.main(argv)
         assert message in capsys.readouterr().err
+
+
+def test_fmu_exchange_runs_the_exported_fmus_in_both_masters_alike():
+    pytest.importorskip("libcosimpy", reason="libcosimpy (OSP libcosim) is not installed")
+    module = _example("fmu_exchange")
+    rows = module.main(["--seconds", "0.1", "--plant", "minimal"])
+    (_, native, _), (_, ours, _), (_, theirs, _) = rows
+    assert np.array_equal(ours, native)            # our Master through FMUs: bit for bit
+    assert np.abs(theirs - native).max() < 1e-9    # libcosim: round-off

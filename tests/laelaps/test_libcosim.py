@@ -18,6 +18,7 @@ from controller import LaelapsController
 from cosim import Master
 from cosim.master import matching_connections
 from laelaps.fmu_export import export_fmu
+from laelaps.libcosim_run import run_in_libcosim
 from plant import MinimalPlant
 
 libcosim = pytest.importorskip("libcosimpy", reason="libcosimpy (OSP libcosim) is not installed")
@@ -28,43 +29,6 @@ POSE = ("body.x", "body.y", "body.z", "body.roll", "body.pitch", "body.yaw")
 TORQUES = tuple(f"{leg}.{joint}.torque" for leg in ("LF", "RF", "LH", "RH")
                 for joint in ("hip", "knee"))
 STEP, STEPS = 1e-3, 1000
-
-
-def run_in_libcosim(controller_fmu, plant_fmu) -> tuple[np.ndarray, np.ndarray]:
-    """Pose and torques after each step of the two FMUs coupled in libcosim."""
-    from libcosimpy.CosimEnums import CosimVariableCausality
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimObserver import CosimObserver
-    from libcosimpy.CosimSlave import CosimLocalSlave
-
-    log_output_level(CosimLogLevel.ERROR)
-    execution = CosimExecution.from_step_size(step_size=int(round(STEP * 1e9)))  # ns
-    ci = execution.add_local_slave(CosimLocalSlave(fmu_path=str(controller_fmu),
-                                                   instance_name="controller"))
-    pi = execution.add_local_slave(CosimLocalSlave(fmu_path=str(plant_fmu),
-                                                   instance_name="plant"))
-
-    def variables(index: int) -> dict:
-        return {v.name.decode(): v for v in execution.slave_variables(index)}
-
-    c, p = variables(ci), variables(pi)
-    output, input_ = CosimVariableCausality.OUTPUT.value, CosimVariableCausality.INPUT.value
-    links = 0
-    for (src, a, b), dst in (((ci, c, p), pi), ((pi, p, c), ci)):
-        for name, var in a.items():
-            if var.causality == output and name in b and b[name].causality == input_:
-                execution.connect_real_variables(src, var.reference, dst, b[name].reference)
-                links += 1
-    assert links == 24   # 8 torques one way, 16 angles and velocities back
-    observer = CosimObserver.create_last_value()
-    execution.add_observer(observer)
-    pose, torques = [], []
-    for _ in range(STEPS):
-        execution.step()
-        pose.append(observer.last_real_values(pi, [p[n].reference for n in POSE]))
-        torques.append(observer.last_real_values(ci, [c[n].reference for n in TORQUES]))
-    return np.array(pose), np.array(torques)
 
 
 def run_natively(algorithm: str) -> tuple[np.ndarray, np.ndarray]:
@@ -85,7 +49,10 @@ def run_natively(algorithm: str) -> tuple[np.ndarray, np.ndarray]:
 def test_libcosim_runs_our_fmus_as_our_jacobi_master_runs_the_components(tmp_path):
     controller_fmu = export_fmu("controller:LaelapsController", {}, tmp_path / "c.fmu")
     plant_fmu = export_fmu("plant:MinimalPlant", OPTIONS, tmp_path / "p.fmu")
-    pose, torques = run_in_libcosim(controller_fmu, plant_fmu)
+    signals, _ = run_in_libcosim({"controller": controller_fmu, "plant": plant_fmu}, None,
+                                 [f"plant.{n}" for n in POSE]
+                                 + [f"controller.{n}" for n in TORQUES], STEP, STEPS)
+    pose, torques = signals[:, :len(POSE)], signals[:, len(POSE):]
     ours_pose, ours_torques = run_natively("jacobi")
     assert ours_pose[:, 2].min() > 0.4 and np.ptp(ours_pose[:, 0]) > 0.02   # it trots
     assert np.abs(pose - ours_pose).max() < 1e-9
