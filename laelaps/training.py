@@ -90,6 +90,9 @@ def train_command(args: argparse.Namespace) -> int:
                      init_policy=args.init_policy, init_checkpoint=args.init_checkpoint,
                      ddpg=ddpg_config)
     result = train(env_fn, config, out, resume=args.resume)
+    from .report import write_report
+
+    write_report(out)     # report.html: the curves, the last evaluation, the settings
     print(f"trained {scenario.name}: best evaluation reward {result_best(result)}")
     print(out.resolve())
     return 0

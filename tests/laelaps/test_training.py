@@ -65,6 +65,7 @@ def test_train_then_evaluate_the_exported_actor(tmp_path, capsys):
                  "--time-limit", "1", "--out", str(out)])
     assert code == 0 and last_line(capsys) == out.resolve()
     assert (out / "checkpoint.pt").is_file() and (out / "actor_latest.pt").is_file()
+    assert "progress" in (out / "report.html").read_text().lower()   # the training page
     code = main(["evaluate", str(out / "actor_latest.pt"), *TASK, "--episodes", "1",
                  "--time-limit", "1", "--out", str(tmp_path)])
     assert code == 0
