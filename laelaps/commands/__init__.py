@@ -19,9 +19,10 @@ from . import (
     results,
     run,
     select,
+    sweep,
     train,
 )
 
 #: Every subcommand module, as ``laelaps --help`` lists them.
-COMMANDS = (run, demo, info, train, evaluate, select, results, figures, animate, export_fmu,
+COMMANDS = (run, demo, info, train, evaluate, select, sweep, results, figures, animate, export_fmu,
             export_ssp, report)

@@ -213,7 +213,7 @@ def test_every_subcommand_is_a_module_the_entry_point_lists(capsys):
     from laelaps import commands
 
     names = [c.NAME for c in commands.COMMANDS]
-    assert names == ["run", "demo", "info", "train", "evaluate", "select", "results",
+    assert names == ["run", "demo", "info", "train", "evaluate", "select", "sweep", "results",
                      "figures", "animate", "export-fmu", "export-ssp", "report"]
     for command in commands.COMMANDS:
         assert command.HELP and callable(command.add_arguments) and callable(command.main)
