@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import pickle
 import time
+from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -214,21 +215,42 @@ def evaluate(env: Any, act: Actor, seeds: Sequence[int], folder: Path | None = N
     return summarize(episodes)
 
 
-# Each worker process keeps the env and the actor of its last job, so that its episodes
-# after the first build nothing.
-_WORKER: dict[str, Any] = {}
+# Each worker process (and this one) keeps the envs of its latest tasks (a task: one env
+# factory) and its actors, so that a task's episodes after its first build nothing.
+_ENVS: OrderedDict[bytes, Any] = OrderedDict()
+_ACTORS: dict[str, Actor] = {}
+_KEEP_ENVS = 4
 
 
-def _worker_episode(env_fn: Any, name: str, seed: int, start: int | None,
-                    folder: str | None) -> dict[str, Any]:
+def cached_env(env_fn: Callable[[], Any]) -> Any:
+    """The env of ``env_fn`` this process keeps (built on first use; the 4 latest kept)."""
     key = pickle.dumps(env_fn)
-    if _WORKER.get("key") != key:
-        if "env" in _WORKER:
-            _WORKER["env"].close()
-        _WORKER.update(key=key, env=env_fn())
-    if _WORKER.get("name") != name:
-        _WORKER.update(name=name, act=load_actor(name)[0])
-    return run_episode(_WORKER["env"], _WORKER["act"], seed, start,
+    if key in _ENVS:
+        _ENVS.move_to_end(key)
+        return _ENVS[key]
+    _ENVS[key] = env_fn()
+    while len(_ENVS) > _KEEP_ENVS:
+        _ENVS.popitem(last=False)[1].close()
+    return _ENVS[key]
+
+
+def close_cached_envs() -> None:
+    """Close the envs :func:`episode_job` keeps in this process."""
+    while _ENVS:
+        _ENVS.popitem()[1].close()
+
+
+def episode_job(env_fn: Callable[[], Any], name: str, seed: int, start: int | None = None,
+                folder: str | None = None) -> dict[str, Any]:
+    """One episode of the policy ``name`` on the task of ``env_fn``: its record.
+
+    The job every process pool runs (:func:`evaluate_policies`, ``laelaps sweep`` on
+    processes or Ray): picklable arguments, the env and the actor kept in the process
+    for the next job.
+    """
+    if name not in _ACTORS:
+        _ACTORS[name] = load_actor(name)[0]
+    return run_episode(cached_env(env_fn), _ACTORS[name], seed, start,
                        None if folder is None else Path(folder))
 
 
@@ -280,7 +302,7 @@ def evaluate_policies(env_fn: Callable[[], Any], names: Sequence[str], seeds: Se
     jobs = [(env_fn, name, seed, start, None if folder is None else str(folder))
             for name, folder in zip(names, folders, strict=True)
             for seed, start in zip(seeds, starts, strict=True)]
-    records = map_in_processes(_worker_episode, jobs, workers, on_result=on_episode)
+    records = map_in_processes(episode_job, jobs, workers, on_result=on_episode)
     n = len(seeds)
     return [summarize(records[k * n:(k + 1) * n]) for k in range(len(names))]
 

@@ -21,9 +21,7 @@ import io
 import itertools
 import json
 import math
-import pickle
 import tomllib
-from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -121,42 +119,6 @@ def combinations(grids: Sequence[Grid]) -> list[dict[str, Any]]:
 
 
 # ---------------------------------------------------------------------- episodes
-# Each worker process (and this one) keeps the envs of its latest combinations, so that
-# a combination's episodes after its first build nothing.
-_ENVS: OrderedDict[bytes, Any] = OrderedDict()
-_ACTORS: dict[str, Any] = {}
-_KEEP = 4
-
-
-def _env(env_fn: Callable[[], Any]) -> Any:
-    key = pickle.dumps(env_fn)
-    if key in _ENVS:
-        _ENVS.move_to_end(key)
-        return _ENVS[key]
-    env = env_fn()
-    _ENVS[key] = env
-    while len(_ENVS) > _KEEP:
-        _ENVS.popitem(last=False)[1].close()
-    return env
-
-
-def _close_envs() -> None:
-    while _ENVS:
-        _ENVS.popitem()[1].close()
-
-
-def sweep_episode(env_fn: Callable[[], Any], policy: str, seed: int) -> dict[str, Any]:
-    """One episode of a combination (its env factory) from ``seed``: its record.
-
-    The job of both back-ends (:func:`agent.evaluation.run_episode`'s record).
-    """
-    from agent.evaluation import load_actor, run_episode
-
-    if policy not in _ACTORS:
-        _ACTORS[policy] = load_actor(policy)[0]
-    return run_episode(_env(env_fn), _ACTORS[policy], int(seed))
-
-
 def import_ray() -> Any:
     """The ``ray`` module; a one-line CliError when Ray is not installed."""
     try:
@@ -283,7 +245,14 @@ def run_sweep(policy: str, scenario_path: Path, grids: Sequence[Grid], episodes:
         The sweep's description (everything of ``sweep.json`` but its rows) and the rows
         (:func:`sweep_row`), one per combination in :func:`combinations` order.
     """
-    from agent.evaluation import BASELINE, check_fits, policy_label
+    from agent.evaluation import (
+        BASELINE,
+        cached_env,
+        check_fits,
+        close_cached_envs,
+        episode_job,
+        policy_label,
+    )
     from agent.parallel import map_in_processes
     from agent.progress import episode_progress
 
@@ -313,18 +282,18 @@ def run_sweep(policy: str, scenario_path: Path, grids: Sequence[Grid], episodes:
         check_fits(policy, env_fn.config)
         factories.append(env_fn)
     try:
-        _env(factories[0])     # a bad name or value fails here, before any episode
+        cached_env(factories[0])   # a bad name or value fails here, before any episode
         jobs = [(env_fn, policy, first + k)
                 for env_fn, values in zip(factories, combos, strict=True)
                 for first in [int(values.get(SEED, seed))] for k in range(episodes)]
         with episode_progress(len(jobs), f"sweep {scenario.name}", progress) as tick:
             if ray is None:
-                records = map_in_processes(sweep_episode, jobs, workers, on_result=tick)
+                records = map_in_processes(episode_job, jobs, workers, on_result=tick)
             else:
-                records = ray_map(sweep_episode, jobs, workers,
+                records = ray_map(episode_job, jobs, workers,
                                   None if ray == LOCAL_RAY else ray, on_result=tick)
     finally:
-        _close_envs()
+        close_cached_envs()
     rows = [sweep_row(values, records[k * episodes:(k + 1) * episodes])
             for k, values in enumerate(combos)]
     sweep = {"policy": policy_label(policy), "scenario": str(scenario_path.resolve()),
