@@ -20,6 +20,7 @@ not kept: the card's text lives in its ``summary`` and ``notes`` fields).
 from __future__ import annotations
 
 import json
+import math
 import os
 import tomllib
 from collections.abc import Mapping, Sequence
@@ -90,7 +91,7 @@ class PolicyCard:
                 and observation and all(isinstance(o, str) for o in observation)):
             raise CardError(f"{source}: observation must be a list of names")
         period = data["agent_period"]
-        if isinstance(period, bool) or not isinstance(period, int | float) or period <= 0:
+        if not _is_period(period):
             raise CardError(f"{source}: agent_period must be a number > 0 (s), got {period!r}")
         for key in ("name", "task", "summary"):
             if not isinstance(data[key], str) or not data[key]:
@@ -99,9 +100,14 @@ class PolicyCard:
         if not isinstance(evaluation, Sequence) or not all(
                 isinstance(e, Mapping) for e in evaluation):
             raise CardError(f"{source}: evaluation must be a list of tables")
+        also, training = data.get("also", ()), data.get("training", {})
+        if not _is_names(also, empty=True):
+            raise CardError(f"{source}: also must be a list of task names")
+        if not isinstance(training, Mapping):
+            raise CardError(f"{source}: training must be a table")
         return cls(name=data["name"], task=data["task"], observation=tuple(observation),
                    agent_period=float(period), summary=data["summary"],
-                   also=tuple(data.get("also", ())), training=dict(data.get("training", {})),
+                   also=tuple(also), training=dict(training),
                    evaluation=tuple(dict(e) for e in evaluation))
 
     def to_dict(self) -> dict[str, Any]:
@@ -160,6 +166,12 @@ def check_fits(card_or_metadata: PolicyCard | Mapping[str, Any], observe: Sequen
         card = card_of(card_or_metadata, source)
         have = card.observation if card else card_or_metadata.get("observation")
         period = card.agent_period if card else card_or_metadata.get("agent_period")
+        if have is not None and not _is_names(have):
+            raise CardError(f"policy {source} records the observation {_short(have)}; "
+                            "expected a list of names")
+        if period is not None and not _is_period(period):
+            raise CardError(f"policy {source} records the agent period {_short(period)}; "
+                            "expected a number > 0 (s)")
     if have is not None and tuple(have) != tuple(observe):
         raise CardError(f"policy {source} observes {', '.join(have)}; this task observes "
                         f"{', '.join(observe)} (set [task] observe to match)")
@@ -167,6 +179,24 @@ def check_fits(card_or_metadata: PolicyCard | Mapping[str, Any], observe: Sequen
         raise CardError(f"policy {source} acts every {float(period):g} s; this task's "
                         f"agent period is {float(agent_period):g} s (set [task] "
                         f"agent_period to match)")
+
+
+def _is_names(value: Any, empty: bool = False) -> bool:
+    """Whether ``value`` is a list (or tuple) of strings, non-empty unless ``empty``."""
+    return (isinstance(value, Sequence) and not isinstance(value, str)
+            and (empty or bool(value)) and all(isinstance(v, str) for v in value))
+
+
+def _is_period(value: Any) -> bool:
+    """Whether ``value`` is a finite number > 0 (an agent period, s)."""
+    return (not isinstance(value, bool) and isinstance(value, int | float)
+            and math.isfinite(value) and value > 0)
+
+
+def _short(value: Any) -> str:
+    """``repr(value)``, cut to one short line for a message."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def embed_card(policy_path: str | os.PathLike, card: PolicyCard) -> Path:

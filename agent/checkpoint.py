@@ -24,6 +24,7 @@ from __future__ import annotations
 import hashlib
 import io
 import os
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -106,13 +107,14 @@ def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
             "does not match the one recorded when it was written)"
         )
     try:
-        payload = torch.load(io.BytesIO(body), weights_only=True)
+        payload = _weights_only_load(io.BytesIO(body), map_location=None)
     except Exception as exc:  # noqa: BLE001 - any unpickling failure means unreadable
         raise CheckpointError(f"checkpoint {path} is unreadable: {_first_line(exc)}") from None
-    if not isinstance(payload, dict) or payload.get("version") != CHECKPOINT_VERSION:
+    if not isinstance(payload, dict) or not _equals(payload.get("version"), CHECKPOINT_VERSION):
         version = payload.get("version") if isinstance(payload, dict) else None
         raise CheckpointError(
-            f"checkpoint {path} has format version {version!r}, expected {CHECKPOINT_VERSION}"
+            f"checkpoint {path} has format version {_short(version)}, expected "
+            f"{CHECKPOINT_VERSION}"
         )
     return payload
 
@@ -128,7 +130,7 @@ def load_training_state(path: str | os.PathLike,
         or its agent state lacks one of ``keys``.
     """
     payload = load_checkpoint(path)
-    state = payload.get("agent") if payload.get("kind") == "ddpg-training" else None
+    state = payload.get("agent") if _equals(payload.get("kind"), "ddpg-training") else None
     if not isinstance(state, Mapping) or not all(k in state for k in keys):
         raise CheckpointError(f"{path} is not a DDPG training checkpoint")
     return payload, dict(state)
@@ -137,9 +139,13 @@ def load_training_state(path: str | os.PathLike,
 def check_compatible(path: str | os.PathLike, payload: Mapping[str, Any], obs_dim: int,
                      act_dim: int, hidden: tuple[int, ...]) -> None:
     """Refuse a checkpoint made for other observation/action sizes or network sizes."""
-    check_sizes(f"checkpoint {path}", (int(payload["obs_dim"]), int(payload["act_dim"]),
-                                       tuple(payload["config"]["hidden"])),
-                obs_dim, act_dim, hidden)
+    try:
+        have = (int(payload["obs_dim"]), int(payload["act_dim"]),
+                tuple(int(h) for h in payload["config"]["hidden"]))
+    except (KeyError, IndexError, TypeError, ValueError, RuntimeError, OverflowError) as exc:
+        raise CheckpointError(f"checkpoint {path} does not record its network sizes (obs_dim, "
+                              f"act_dim, config.hidden): {_first_line(exc)}") from None
+    check_sizes(f"checkpoint {path}", have, obs_dim, act_dim, hidden)
 
 
 def check_sizes(source: str, have: tuple[int, int, tuple[int, ...]], obs_dim: int | None,
@@ -236,36 +242,85 @@ def load_policy(path: str | os.PathLike) -> Policy:
     if not path.is_file():
         raise CheckpointError(f"policy file {path} does not exist")
     try:
-        blob = torch.load(path, weights_only=True, map_location="cpu")
+        blob = _weights_only_load(path, map_location="cpu")
     except Exception as exc:  # noqa: BLE001 - any unpickling failure means unreadable
         raise CheckpointError(
             f"policy file {path} is unreadable (truncated or not a torch file): "
             f"{_first_line(exc)}"
         ) from None
-    if not isinstance(blob, dict) or blob.get("format") != POLICY_FORMAT:
+    if not isinstance(blob, dict) or not _equals(blob.get("format"), POLICY_FORMAT):
         raise CheckpointError(
             f"{path} is not a DDPG policy file (expected format {POLICY_FORMAT!r})"
         )
-    if blob.get("version") != POLICY_VERSION:
+    if not _equals(blob.get("version"), POLICY_VERSION):
         raise CheckpointError(
-            f"policy {path} has format version {blob.get('version')!r}, "
+            f"policy {path} has format version {_short(blob.get('version'))}, "
             f"expected {POLICY_VERSION}"
         )
     try:
         obs_dim, act_dim = int(blob["obs_dim"]), int(blob["act_dim"])
         hidden = tuple(int(h) for h in blob["hidden"])
         state = blob["state_dict"]
+        _check_actor_shapes(obs_dim, act_dim, hidden, state)  # before allocating anything
         actor = Actor(obs_dim, act_dim, hidden)
         actor.load_state_dict(state)
-    except (KeyError, TypeError, ValueError, RuntimeError) as exc:
+    except (KeyError, IndexError, TypeError, ValueError, RuntimeError, OverflowError) as exc:
         raise CheckpointError(
             f"policy {path} does not describe a consistent actor: {_first_line(exc)}"
         ) from None
-    if _weights_digest(state) != blob.get("sha256"):
+    if not _equals(blob.get("sha256"), _weights_digest(state)):
         raise CheckpointError(f"policy {path} is corrupt: its weights do not match their SHA-256")
     if not all(torch.isfinite(t).all() for t in state.values()):
         raise CheckpointError(f"policy {path} has non-finite weights")
-    return Policy(actor, dict(blob.get("metadata") or {}), path)
+    metadata = blob.get("metadata")
+    metadata = {} if metadata is None else metadata
+    if not isinstance(metadata, Mapping):
+        raise CheckpointError(f"policy {path} has metadata of type {type(metadata).__name__}, "
+                              "expected a table")
+    return Policy(actor, dict(metadata), path)
+
+
+def _check_actor_shapes(obs_dim: int, act_dim: int, hidden: tuple[int, ...],
+                        state: Any) -> None:
+    """Refuse sizes that are not those of a two-hidden-layer :class:`Actor`, and a
+    ``state_dict`` whose tensors are not of those sizes (ValueError or TypeError)."""
+    if len(hidden) != 2 or min(obs_dim, act_dim, *hidden) < 1:
+        raise ValueError(f"obs_dim {obs_dim}, act_dim {act_dim}, hidden {list(hidden)}: "
+                         "expected sizes >= 1 and two hidden layers")
+    if not isinstance(state, Mapping) or not all(isinstance(t, torch.Tensor)
+                                                 for t in state.values()):
+        raise TypeError("state_dict is not a table of tensors")
+    h0, h1 = hidden
+    want = {"net.0.weight": (h0, obs_dim), "net.0.bias": (h0,), "net.2.weight": (h1, h0),
+            "net.2.bias": (h1,), "net.4.weight": (act_dim, h1), "net.4.bias": (act_dim,)}
+    have = {k: tuple(t.shape) for k, t in state.items()}
+    if have != want:
+        bad = sorted((k for k in set(want) | set(have) if have.get(k) != want.get(k)),
+                     key=str)[0]
+        raise ValueError(f"state_dict {bad} has shape {have.get(bad)}, expected "
+                         f"{want.get(bad)} (obs_dim {obs_dim}, act_dim {act_dim}, hidden "
+                         f"{list(hidden)})")
+
+
+def _weights_only_load(source: Any, map_location: str | None) -> Any:
+    """``torch.load(source, weights_only=True, map_location=...)`` without torch's warning
+    about the pickle protocol of a foreign file (the refusal that follows says it in one
+    line)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Detected pickle protocol")
+        return torch.load(source, weights_only=True, map_location=map_location)
+
+
+def _equals(value: Any, expected: int | str) -> bool:
+    """``value == expected`` for a value of ``expected``'s own type only (a tensor or a
+    boolean read from a file is never equal, and never ambiguous)."""
+    return type(value) is type(expected) and value == expected
+
+
+def _short(value: Any) -> str:
+    """``repr(value)`` on one short line, for a message."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _first_line(exc: BaseException) -> str:

@@ -10,6 +10,7 @@ feedthrough taken from ``ModelStructure``.
 from __future__ import annotations
 
 import zipfile
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -209,13 +210,22 @@ def read_fmi_version(path: Path, label: str) -> str:
                        "expected an FMI 2.0 or 3.0 FMU") from None
     except OSError as exc:
         raise FmuError(f"{label} cannot be read ({exc.strerror or exc})") from None
+    except (zlib.error, EOFError, RuntimeError, NotImplementedError, ValueError) as exc:
+        # a corrupt or encrypted member: zipfile raises these, not BadZipFile
+        text = " ".join(str(exc).split())
+        raise FmuError(f"{label}: its modelDescription.xml cannot be unpacked ({text}); "
+                       "expected an intact FMU zip") from None
     try:
         version = ElementTree.fromstring(xml).get("fmiVersion")
     except ElementTree.ParseError as exc:
         raise FmuError(f"{label}: modelDescription.xml is not XML ({exc})") from None
     if version is None or not (version == "2.0" or version.startswith("3.")):
-        raise FmuError(f"{label} is an FMI {version} FMU; FmuComponent supports "
-                       "FMI 2.0 and FMI 3.0 co-simulation")
+        if version is None or not version.strip():
+            raise FmuError(f"{label}: its modelDescription.xml names no fmiVersion; "
+                           "expected an FMI 2.0 or 3.0 FMU")
+        shown = version if version.isprintable() and " " not in version else repr(version)
+        raise FmuError(f"{label} is an FMI {shown} FMU; FmuComponent supports FMI 2.0 and "
+                       "FMI 3.0 co-simulation")
     return version
 
 

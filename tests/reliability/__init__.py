@@ -1,0 +1,1 @@
+"""Reliability harness: structure-aware fuzzing of scenarios, policies and FMUs."""
