@@ -111,10 +111,10 @@ def episode_figures(runs: dict[str, Path], out: Path) -> list[Path]:
         ax[0, 0].plot(e["time"], e["controller.RH.hip.torque"], lw=0.6, label=label)
         ax[1, 0].plot(e["time"], e["controller.RH.knee.torque"], lw=0.6, label=label)
     for a, name in ((ax[0, 0], "hip"), (ax[1, 0], "knee")):
-        a.axhline(50, color="0.5", ls=":")
+        a.axhline(50, color="0.5", ls=":", label="motor limit, +-50 N.m")
         a.axhline(-50, color="0.5", ls=":")
-        a.set(ylabel=f"RH {name} torque [N.m]")
-    ax[0, 0].set(title="Right hind motor torques (Fig. 14, 15)")
+        a.set(ylabel=f"RH (paper toe 1) {name} torque [N.m]")
+    ax[0, 0].set(title="Right hind motor torques, first episode (Fig. 14, 15)")
     ax[1, 0].set(xlabel="t [s]")
     ax[0, 0].legend(fontsize=8)
     written.append(_save(fig, out / "torques.png"))
