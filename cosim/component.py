@@ -264,6 +264,38 @@ class Component:
         """Fast path for the master: ``refs`` are inputs it has already validated."""
         self._values[refs] = values
 
+    def get_integer(self, refs: Sequence[int] | np.ndarray) -> np.ndarray:
+        """Values of the Integer variables ``refs`` as int64 (``fmi2GetInteger``).
+
+        Raises
+        ------
+        ConfigurationError
+            Always here: this component holds Real variables only. Components with
+            Integer variables (:class:`cosim.FmuComponent`) override it.
+        """
+        raise self._no_type("Integer", "get_integer")
+
+    def set_integer(self, refs: Sequence[int] | np.ndarray,
+                    values: Sequence[int] | np.ndarray) -> None:
+        """Set Integer inputs or parameters ``refs`` (``fmi2SetInteger``); refused here."""
+        raise self._no_type("Integer", "set_integer")
+
+    def get_boolean(self, refs: Sequence[int] | np.ndarray) -> np.ndarray:
+        """Values of the Boolean variables ``refs`` as bool (``fmi2GetBoolean``); refused
+        here, see :meth:`get_integer`."""
+        raise self._no_type("Boolean", "get_boolean")
+
+    def set_boolean(self, refs: Sequence[int] | np.ndarray,
+                    values: Sequence[bool] | np.ndarray) -> None:
+        """Set Boolean inputs or parameters ``refs`` (``fmi2SetBoolean``); refused here."""
+        raise self._no_type("Boolean", "set_boolean")
+
+    def _no_type(self, type_name: str, call: str) -> ConfigurationError:
+        return ConfigurationError(
+            f"{self.instance_name}: {call}() is not supported: {type(self).__name__} holds "
+            f"Real variables only, no {type_name} variables"
+        )
+
     def __init_subclass__(cls, **kwargs) -> None:
         super().__init_subclass__(**kwargs)
         # A subclass that routes set_real elsewhere (an FMU) must get connected inputs there too.

@@ -72,19 +72,32 @@ class Snapshot:
 
 
 class _Link:
-    """All connections from one source component into one target, as arrays of refs."""
+    """All connections of one type pair from one source component into one target, as
+    arrays of refs (``kind`` is ``(output type, input type)``)."""
 
-    __slots__ = ("source", "target", "src_refs", "dst_refs", "get", "put", "buffer")
+    __slots__ = ("source", "target", "kind", "src_refs", "dst_refs", "get", "put", "buffer")
 
     def __init__(self, source: str, target: str, src_refs: list[int], dst_refs: list[int],
-                 components: Mapping[str, Component]) -> None:
+                 components: Mapping[str, Component],
+                 kind: tuple[str, str] = ("Real", "Real")) -> None:
         self.source = source
         self.target = target
+        self.kind = kind
         self.src_refs = np.asarray(src_refs, dtype=np.intp)
         self.dst_refs = np.asarray(dst_refs, dtype=np.intp)
-        self.get = components[source].get_real
-        self.put = components[target]._set_connected_inputs
-        self.buffer = np.zeros(len(src_refs))
+        src, dst = components[source], components[target]
+        self.get = {"Real": src.get_real, "Integer": src.get_integer,
+                    "Boolean": src.get_boolean}[kind[0]]
+        self.put = {"Real": dst._set_connected_inputs, "Integer": dst.set_integer,
+                    "Boolean": dst.set_boolean}[kind[1]]
+        self.buffer = np.zeros(len(src_refs), dtype=_DTYPE[kind[0]])
+
+
+#: Connections the master makes: (output type, input type). Integer into Real is exact
+#: for |n| < 2**53; a Real output into an Integer input is refused (no rounding rule).
+CONNECTABLE = frozenset({("Real", "Real"), ("Integer", "Integer"), ("Boolean", "Boolean"),
+                         ("Integer", "Real")})
+_DTYPE = {"Real": np.float64, "Integer": np.int64, "Boolean": np.bool_}
 
 
 def split_name(full_name: str) -> tuple[str, str]:
@@ -134,7 +147,10 @@ class Master:
     components : mapping of str to Component
         The components by name; names must not contain dots.
     connections : iterable of (str, str)
-        ``("source.output", "target.input")`` pairs.
+        ``("source.output", "target.input")`` pairs. Values keep their type: Real to
+        Real, Integer to Integer, Boolean to Boolean, and Integer to Real (exact for
+        ``|n| < 2**53``); any other pair (a Real output into an Integer input among them)
+        is a :class:`ConfigurationError` here.
     step_size : float
         Base communication step ``h``, s.
     algorithm : {"gauss-seidel", "jacobi"}
@@ -190,15 +206,16 @@ class Master:
         self.connections = self._check_connections(connections)
         self.order = self._order() if algorithm == "gauss-seidel" else list(self.components)
         self._links_into = {name: [] for name in self.components}
-        grouped: dict[tuple[str, str], tuple[list[int], list[int]]] = {}
+        grouped: dict[tuple[str, str, str, str], tuple[list[int], list[int]]] = {}
         for c in self.connections:
             src = self.components[c.source].model_description.variable(c.output)
             dst = self.components[c.target].model_description.variable(c.input)
-            refs = grouped.setdefault((c.source, c.target), ([], []))
+            refs = grouped.setdefault((c.source, c.target, src.type, dst.type), ([], []))
             refs[0].append(src.value_reference)
             refs[1].append(dst.value_reference)
         self._links = [
-            _Link(s, t, sr, dr, self.components) for (s, t), (sr, dr) in grouped.items()
+            _Link(s, t, sr, dr, self.components, (ts, td))
+            for (s, t, ts, td), (sr, dr) in grouped.items()
         ]
         for link in self._links:
             self._links_into[link.target].append(link)
@@ -266,10 +283,13 @@ class Master:
                 raise ConfigurationError(
                     f"{where}: {b} is a {dst.causality.value}, expected an input"
                 )
-            if src.type != "Real" or dst.type != "Real":
+            if (src.type, dst.type) not in CONNECTABLE:
+                why = ("a Real output is not rounded into an Integer input"
+                       if (src.type, dst.type) == ("Real", "Integer") else
+                       "the master connects Real, Integer and Boolean to the same type, "
+                       "and Integer to Real, only")
                 raise ConfigurationError(
-                    f"{where}: connects {src.type} to {dst.type}; the master moves Real values only"
-                )
+                    f"{where}: {a} is {src.type} but {b} is {dst.type}; {why}")
             if src.unit and dst.unit and src.unit != dst.unit:
                 raise ConfigurationError(
                     f"{where}: unit mismatch, {a} is in {src.unit!r} but {b} expects {dst.unit!r}"
@@ -536,32 +556,40 @@ class Master:
     def add_recorder(self, variables: Sequence[str], decimation: int = 1) -> Recorder:
         """Record ``variables`` (names or fnmatch globs) every ``decimation`` base steps.
 
-        A name that is a variable's exact name is that variable, even where it holds a
-        glob character (an FMU array element ``plant.y[1]``)."""
+        Real, Integer and Boolean variables are recorded (float64, int64 and bool
+        columns); a glob leaves out variables of other types (String). A name that is a
+        variable's exact name is that variable, even where it holds a glob character (an
+        FMU array element ``plant.y[1]``)."""
         names: list[str] = []
         for pattern in variables:
             if any(ch in pattern for ch in "*?[") and not self._is_variable(pattern):
-                found = self.variables(pattern)
+                found = [n for n in self.variables(pattern)
+                         if self._variable(n, "recorded variable")[1].type in _DTYPE]
                 if not found:
-                    raise ConfigurationError(f"record pattern {pattern!r} matches no variable")
+                    raise ConfigurationError(f"record pattern {pattern!r} matches no variable "
+                                             "(of type Real, Integer or Boolean)")
                 names.extend(n for n in found if n not in names)
             else:
                 self._variable(pattern, "recorded variable")
                 if pattern not in names:
                     names.append(pattern)
-        by_comp: dict[str, tuple[list[int], list[int]]] = {}
+        by_comp: dict[tuple[str, str], tuple[list[int], list[int]]] = {}
+        types: list[str] = []
         for col, full in enumerate(names, start=1):
             comp, var = self._variable(full, "recorded variable")
-            if var.type != "Real":
+            if var.type not in _DTYPE:
                 raise ConfigurationError(f"recorded variable {full!r} is {var.type}; "
-                                         "only Real variables are recorded")
-            cols, refs = by_comp.setdefault(comp, ([], []))
+                                         "only Real, Integer and Boolean variables are "
+                                         "recorded")
+            types.append(var.type)
+            cols, refs = by_comp.setdefault((comp, var.type), ([], []))
             cols.append(col)
             refs.append(var.value_reference)
-        readers = [(self.components[c].get_real, np.asarray(cols, dtype=np.intp))
-                   for c, (cols, _) in by_comp.items()]
+        getters = {"Real": "get_real", "Integer": "get_integer", "Boolean": "get_boolean"}
+        readers = [(getattr(self.components[c], getters[t]), np.asarray(cols, dtype=np.intp))
+                   for (c, t), (cols, _) in by_comp.items()]
         refs = [np.asarray(r, dtype=np.intp) for _, r in by_comp.values()]
-        rec = Recorder(names, readers, refs, decimation)
+        rec = Recorder(names, readers, refs, decimation, types)
         self._recorders.append(rec)
         if self._initialized:
             rec.sample(self.time)

@@ -37,11 +37,13 @@ from .values import (
     ArrayStore,
     Block,
     RealBlock,
+    TypedBlock,
     check_range,
     convert,
     real_block,
     settable,
     to_python,
+    typed_block,
 )
 
 _MAX_CACHED_BLOCKS = 256
@@ -146,7 +148,7 @@ class FmuComponent(Component):
                               if v.type == "Real" and v.causality is Causality.OUTPUT]
         self._pending: dict[tuple[str, int], Any] = {}
         self._final: dict[tuple[str, int], Any] = {}
-        self._blocks: dict[Any, RealBlock] = {}
+        self._blocks: dict[Any, RealBlock | TypedBlock] = {}
         self._failure: int | None = None
         self._res = Resources(tempfile.mkdtemp(prefix="cosim-fmu-"), self._label)
         self._finalizer = weakref.finalize(self, self._res.release)
@@ -468,6 +470,105 @@ class FmuComponent(Component):
             for _, part in block.parts:
                 for i in range(part.n):
                     self._pending[("Real", part.c_refs[i])] = float(part.values[i])
+
+    # ------------------------------------------------------------------ Integer, Boolean
+    def get_integer(self, refs: Sequence[int] | np.ndarray) -> np.ndarray:
+        """Values of the Integer variables ``refs`` as int64 (fmi2GetInteger, fmi3GetInt8
+        ... fmi3GetUInt64; a UInt64 above 2**63 - 1 does not fit and wraps)."""
+        return self._get_typed(refs, "Integer", "get_integer")
+
+    def set_integer(self, refs: Sequence[int] | np.ndarray,
+                    values: Sequence[int] | np.ndarray) -> None:
+        """Set Integer inputs or parameters ``refs`` (fmi2SetInteger, fmi3SetInt8 ...);
+        a value that is not integral or that the FMI type cannot hold is refused."""
+        self._set_typed(refs, values, "Integer", "set_integer")
+
+    def get_boolean(self, refs: Sequence[int] | np.ndarray) -> np.ndarray:
+        """Values of the Boolean variables ``refs`` as bool (fmi2GetBoolean, fmi3GetBoolean)."""
+        return self._get_typed(refs, "Boolean", "get_boolean")
+
+    def set_boolean(self, refs: Sequence[int] | np.ndarray,
+                    values: Sequence[bool] | np.ndarray) -> None:
+        """Set Boolean inputs or parameters ``refs`` (fmi2SetBoolean, fmi3SetBoolean);
+        values must be bool or 0/1."""
+        self._set_typed(refs, values, "Boolean", "set_boolean")
+
+    def _typed_block(self, refs: Sequence[int] | np.ndarray, cosim_type: str) -> TypedBlock:
+        if isinstance(refs, np.ndarray):
+            key: Any = (cosim_type, refs.dtype.char, refs.tobytes())
+        else:
+            key = (cosim_type, tuple(refs))
+        block = self._blocks.get(key)
+        if block is None:
+            block = typed_block(refs, cosim_type, self._fmi_type, self.model_description,
+                                self._calls, self._component,
+                                f"{self.instance_name} ({self.path.name})")
+            if len(self._blocks) >= _MAX_CACHED_BLOCKS:
+                self._blocks.clear()
+            self._blocks[key] = block
+        return block  # type: ignore[return-value]
+
+    def _get_typed(self, refs: Sequence[int] | np.ndarray, cosim_type: str,
+                   call: str) -> np.ndarray:
+        dtype = np.int64 if cosim_type == "Integer" else np.bool_
+        state = self._lifecycle
+        if state is State.INSTANTIATED or state is State.TERMINATED:
+            return np.array([self._stored((cosim_type, int(r)), call)
+                             for r in np.atleast_1d(np.asarray(refs))], dtype=dtype)
+        if state is State.ERROR:
+            self._check_usable(call)
+        block = self._typed_block(refs, cosim_type)
+        out = np.empty(block.n, dtype=dtype)
+        mark = self._sink.count
+        for pos, part, view, _, _ in block.parts:
+            status = part.read()
+            if status > 1:
+                raise self._failed(part.get_name, status, mark)
+            out[pos] = view
+        return out
+
+    def _set_typed(self, refs: Sequence[int] | np.ndarray,
+                   values: Sequence[Any] | np.ndarray, cosim_type: str, call: str) -> None:
+        state = self._lifecycle
+        if state is State.TERMINATED or state is State.ERROR:
+            self._require(call, State.INSTANTIATED, State.INITIALIZATION_MODE,
+                          State.STEP_MODE)
+        block = self._typed_block(refs, cosim_type)
+        bad = block.settable_step if state is State.STEP_MODE else block.settable_any
+        if bad is not None:
+            self._refuse_set_var(self.model_description.by_reference(bad, cosim_type))
+        given = np.asarray(values)
+        try:
+            arr = np.broadcast_to(given, (block.n,))
+        except ValueError:
+            raise ConfigurationError(f"{self.instance_name}: {call}() needs {block.n} "
+                                     f"value(s), got {values!r}") from None
+        if arr.dtype.kind not in "biuf" or (arr.dtype.kind == "f" and not (
+                np.isfinite(arr).all() and (arr == np.round(arr)).all())):
+            raise ConfigurationError(f"{self.instance_name}: {call}() needs "
+                                     f"{'integers' if cosim_type == 'Integer' else 'bools'}, "
+                                     f"got {values!r}")
+        for pos, part, view, low, high in block.parts:
+            these = [int(x) for x in arr[pos]]
+            for ref, x in zip(part.c_refs, these, strict=True):
+                if not low <= x <= high:
+                    var = self.model_description.by_reference(ref, cosim_type)
+                    fmi_type = self._fmi_type[(cosim_type, ref)]
+                    raise ConfigurationError(
+                        f"{self.instance_name}: {var.name!r} is {fmi_type} and holds "
+                        f"{low}..{high}; got {x}")
+            view[:] = these
+        mark = self._sink.count
+        for _, part, _, _, _ in block.parts:
+            status = part.write()
+            if status > 1:
+                raise self._failed(part.set_name, status, mark)
+        if state is State.INSTANTIATED:
+            for _, part, view, _, _ in block.parts:
+                for i in range(part.n):
+                    value = int(view[i])
+                    self._pending[(cosim_type, part.c_refs[i])] = (
+                        value if cosim_type == "Integer" else bool(value))
 
     # ------------------------------------------------------------------ by name, any type
     def variable(self, name: str) -> Variable:

@@ -249,3 +249,64 @@ def check_range(component: str, name: str, fmi_type: str, ctype: Any, value: int
     if not low <= value <= high:
         raise ConfigurationError(f"{component}: {name!r} is {fmi_type} and holds "
                                  f"{low}..{high}; got {value}")
+
+
+class TypedBlock:
+    """Integer or Boolean value references as given to ``get_integer``/``set_integer``/
+    ``get_boolean``/``set_boolean``, split by FMI type (Int8 ... UInt64, Boolean).
+
+    Parameters
+    ----------
+    parts : list of (ndarray, Block, ndarray, int, int)
+        Per FMI type: the positions in the given order, the block, a numpy view of its
+        ctypes buffer and the lowest and highest value the type holds.
+    n : int
+        How many references there are.
+    settable_any, settable_step : int or None
+        The first reference that cannot be set before step mode / in step mode (None:
+        all can).
+    """
+
+    __slots__ = ("parts", "n", "settable_any", "settable_step")
+
+    def __init__(self, parts: list[tuple[np.ndarray, Block, np.ndarray, int, int]], n: int,
+                 settable_any: int | None, settable_step: int | None) -> None:
+        self.parts = parts
+        self.n = n
+        self.settable_any = settable_any
+        self.settable_step = settable_step
+
+
+def typed_block(refs: Sequence[int] | np.ndarray, cosim_type: str,
+                fmi_types: Mapping[tuple[str, int], str], md: ModelDescription,
+                calls: FmiCalls, component: Any, owner: str) -> TypedBlock:
+    """The TypedBlock of the ``cosim_type`` (``"Integer"`` or ``"Boolean"``) ``refs``;
+    ConfigurationError naming ``owner`` for a reference that is no such variable."""
+    refs = [int(r) for r in np.atleast_1d(np.asarray(refs))]
+    groups: dict[str, list[int]] = {}
+    settable_any = settable_step = None
+    for pos, ref in enumerate(refs):
+        fmi_type = fmi_types.get((cosim_type, ref))
+        if fmi_type is None:
+            raise ConfigurationError(
+                f"{owner} has no {cosim_type} variable with value reference {ref}")
+        groups.setdefault(fmi_type, []).append(pos)
+        var = md.by_reference(ref, cosim_type)
+        if settable_any is None and not settable(var, step_mode=False):
+            settable_any = ref
+        if settable_step is None and not settable(var, step_mode=True):
+            settable_step = ref
+    parts = []
+    for fmi_type, pos in groups.items():
+        block = Block([refs[p] for p in pos], fmi_type, calls, component)
+        ctype = block.c_values._type_
+        view = np.ctypeslib.as_array(block.c_values)
+        if cosim_type == "Integer":
+            bits = 8 * ctypes.sizeof(ctype)
+            signed = ctype(-1).value == -1
+            low, high = ((-(1 << (bits - 1)), (1 << (bits - 1)) - 1) if signed
+                         else (0, (1 << bits) - 1))
+        else:
+            low, high = 0, 1
+        parts.append((np.asarray(pos, dtype=np.intp), block, view, low, high))
+    return TypedBlock(parts, len(refs), settable_any, settable_step)

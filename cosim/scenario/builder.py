@@ -81,10 +81,32 @@ def apply_settings(scenario: Scenario, master: Master) -> None:
 def set_inputs(scenario: Scenario, master: Master) -> None:
     """Set the scenario's ``[inputs]`` on ``master``."""
     for full, value in scenario.inputs.items():
+        key = f"inputs.{toml_key(full)}"
+        value = typed_value(scenario, master.variable(full), value, key)
         try:
             master.set(full, value)
         except ConfigurationError as exc:
-            scenario._fail(f"inputs.{toml_key(full)}", str(exc))
+            scenario._fail(key, str(exc))
+
+
+def typed_value(scenario: Scenario, var: Variable, value: float | int | bool, key: str
+                ) -> float | int | bool:
+    """``value`` as the type of ``var``: a TOML boolean for a Boolean variable, a TOML
+    integer for an Integer one, any number (made float) for a Real one."""
+    if var.type == "Boolean":
+        if not isinstance(value, bool):
+            scenario._fail(key, f"{var.name} is Boolean; got {value!r}, expected true or "
+                           "false")
+        return value
+    if isinstance(value, bool):
+        scenario._fail(key, f"{var.name} is {var.type}; got a boolean {value!r}, expected "
+                       "a number")
+    if var.type == "Integer":
+        if not isinstance(value, int):
+            scenario._fail(key, f"{var.name} is Integer; got {value!r}, expected a TOML "
+                           "integer")
+        return value
+    return float(value) if var.type == "Real" else value
 
 
 def construct(scenario: Scenario, spec: ComponentSpec) -> Component:
@@ -125,6 +147,7 @@ def set_parameters(scenario: Scenario, spec: ComponentSpec, comp: Component) -> 
             hint = " (set inputs under [inputs])" if causality is Causality.INPUT else ""
             scenario._fail(key, f"{spec.name}.{var} is {article(causality.value)}, expected a "
                            f"parameter{hint}")
+        value = typed_value(scenario, md.variable(var), value, key)
         try:
             comp.set(var, value)
         except ConfigurationError as exc:
@@ -192,22 +215,24 @@ def _check_inputs(scenario: Scenario, components: Mapping[str, Component],
 
 def resolve_patterns(scenario: Scenario, patterns: tuple[str, ...],
                      components: Mapping[str, Component], key: str) -> list[str]:
-    """:meth:`Scenario.resolve_patterns`: the Real variables matching names or globs."""
+    """:meth:`Scenario.resolve_patterns`: the Real, Integer and Boolean variables
+    matching names or globs."""
     every = [f"{c}.{v.name}" for c, comp in components.items()
-             for v in comp.model_description.variables if v.type == "Real"]
+             for v in comp.model_description.variables
+             if v.type in ("Real", "Integer", "Boolean")]
     names: list[str] = []
     for i, pattern in enumerate(patterns):
         if any(ch in pattern for ch in GLOB_CHARS):
             found = [n for n in every if fnmatch.fnmatchcase(n, pattern)]
             if not found:
                 scenario._fail(f"{key}[{i}]", f"pattern {pattern!r} matches no variable; "
-                               "expected a glob matching at least one Real "
+                               "expected a glob matching at least one Real, Integer or Boolean "
                                "'component.variable'")
         else:
             var = _variable(scenario, components, pattern, f"{key}[{i}]")
-            if var.type != "Real":
+            if var.type not in ("Real", "Integer", "Boolean"):
                 scenario._fail(f"{key}[{i}]", f"{pattern} is {article(var.type)}; expected a "
-                               "Real variable (only Real variables are recorded)")
+                               "Real, Integer or Boolean variable (only those are recorded)")
             found = [pattern]
         names.extend(n for n in found if n not in names)
     return names

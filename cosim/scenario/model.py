@@ -81,7 +81,7 @@ class ComponentSpec:
         The component steps every ``rate`` base steps.
     options : dict
         Keyword arguments of the constructor.
-    parameters : dict of str to float
+    parameters : dict of str to float, int or bool
         Parameter variables set by name before initialisation.
     """
 
@@ -90,7 +90,7 @@ class ComponentSpec:
     fmu: Path | None
     rate: int = 1
     options: dict[str, Any] = field(default_factory=dict)
-    parameters: dict[str, float] = field(default_factory=dict)
+    parameters: dict[str, float | int | bool] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -121,7 +121,7 @@ class Scenario:
     components: dict[str, ComponentSpec] = field(default_factory=dict)
     connect: tuple[tuple[str, str], ...] = ()
     connections: tuple[tuple[str, str], ...] = ()
-    inputs: dict[str, float] = field(default_factory=dict)
+    inputs: dict[str, float | int | bool] = field(default_factory=dict)
     record: tuple[str, ...] | None = None
     decimation: int = 1
     plots: tuple[PlotSpec, ...] = ()

@@ -119,10 +119,12 @@ class Parser:
             self.fail(key, f"got {describe(value)}, expected a non-empty array of {plural}")
         return tuple(self.string(v, f"{key}[{i}]", singular) for i, v in enumerate(value))
 
-    def numbers_by_name(self, value: Any, key: str) -> dict[str, float]:
-        """A table of name -> number; dotted TOML keys are flattened back to dotted names."""
+    def numbers_by_name(self, value: Any, key: str) -> dict[str, float | int | bool]:
+        """A table of name -> number or boolean; dotted TOML keys are flattened back to
+        dotted names. TOML integers stay int and booleans bool (for Integer and Boolean
+        variables), other numbers become float."""
         self.table(value, key, None)
-        out: dict[str, float] = {}
+        out: dict[str, float | int | bool] = {}
 
         def walk(table: dict[str, Any], prefix: str) -> None:
             for k, v in table.items():
@@ -132,7 +134,9 @@ class Parser:
                 else:
                     if name in out:
                         self.fail(f"{key}.{toml_key(name)}", "is given twice")
-                    out[name] = self.number(v, f"{key}.{toml_key(name)}")
+                    where = f"{key}.{toml_key(name)}"
+                    out[name] = v if isinstance(v, bool | int) else self.number(
+                        v, where, "a number or a boolean")
 
         walk(value, "")
         return out

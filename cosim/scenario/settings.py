@@ -71,6 +71,7 @@ def with_settings(scenario: Scenario, settings: Mapping[str, Any],
                 or not math.isfinite(value):
             fail(where, f"got {value!r}: {signature(factory)} takes no option "
                  f"{var!r}, so this sets a parameter, which expects a finite number")
-        comps[name] = replace(spec, parameters={**spec.parameters, var: float(value)})
+        kept = value if isinstance(value, int) else float(value)   # Integer parameters
+        comps[name] = replace(spec, parameters={**spec.parameters, var: kept})
         overwritten(sources, ("components", name, "parameters", var))
     return replace(scenario, components=comps, sources=sources)

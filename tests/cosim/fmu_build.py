@@ -79,6 +79,18 @@ ARRAY_VARIABLES: tuple[Var, ...] = (
     Var("A", 16, "Real", "parameter", "fixed", "1 2 3 4", None, "gain matrix",
         fmi3_only=True, shape=(2, 2)),
 )
+#: Counter variables the C model also serves, declared only by the counter tests:
+#: count = steps + offset, odd = steps is odd, count8 = count mod 256 (FMI 3 UInt8).
+COUNTER_VARIABLES: tuple[Var, ...] = (
+    Var("offset", 18, "Integer", "input", "discrete", "0", None, "added to count"),
+    Var("count", 19, "Integer", "output", "discrete", None, None, "steps + offset"),
+    Var("odd", 20, "Boolean", "output", "discrete", None, None, "steps is odd"),
+    Var("count8", 21, "Integer", "output", "discrete", None, None, "count mod 256",
+        fmi3_only=True, fmi3_type="UInt8"),
+)
+COUNTER_OUTPUT_DEPENDENCIES: dict[str, tuple[str, ...] | None] = {
+    "count": (), "odd": (), "count8": (),
+}
 ARRAY_OUTPUT_DEPENDENCIES: dict[str, tuple[str, ...] | None] = {"y_vec": ("u_vec",)}
 
 # ModelStructure outputs: name -> names of the inputs it depends on; None = attribute left
@@ -161,6 +173,7 @@ def model_description_fmi2(
             f"    <ScalarVariable {_attrs(name=v.name, valueReference=v.vr, causality=v.causality, variability=v.variability, description=v.description or None)}>\n"  # noqa: E501
             f"      {element}\n    </ScalarVariable>\n"
         )
+    dependencies = {n: d for n, d in dependencies.items() if n in index}   # FMI 3-only left out
     outputs = []
     for name, deps in dependencies.items():
         dep = None if deps is None else " ".join(str(index[d]) for d in deps)

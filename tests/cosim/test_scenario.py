@@ -766,8 +766,9 @@ variables = ["lag.*"]
         assert changed.parameters == {"k": 3.0} and changed.options == {"validate": True}
         names = master.recorder.names
         assert names[:2] == ["lag.y", "lag.z"] and "lag.yu" in names and "lag.k" in names
-        # the glob skips the FMU's Integer and String variables
-        assert not {"lag.steps", "lag.label", "lag.fail_status"} & set(names)
+        # the glob takes the FMU's Integer and Boolean variables too, but not its String
+        assert {"lag.steps", "lag.fail_status", "lag.hold"} <= set(names)
+        assert "lag.label" not in names
         master.initialize(sc.start_time, sc.stop_time)
         master.run(sc.stop_time)
         rec = master.recorder.arrays()
@@ -779,9 +780,10 @@ variables = ["lag.*"]
         assert "label" not in resolved["components"]["lag"]["parameters"]  # a String
     finally:
         master.terminate()
-    text = path.read_text().replace('variables = ["lag.y", "lag.z"]', 'variables = ["lag.steps"]')
+    text = path.read_text().replace('variables = ["lag.y", "lag.z"]', 'variables = ["lag.label"]')
     path.write_text(text)
-    expect_error(path, "record.variables[0]", "lag.steps is an Integer; expected a Real")
+    expect_error(path, "record.variables[0]",
+                 "lag.label is a String; expected a Real, Integer or Boolean variable")
 
 
 # ---------------------------------------------------------------------- extends and overlays

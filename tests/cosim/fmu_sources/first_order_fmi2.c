@@ -128,6 +128,8 @@ fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
     for (size_t i = 0; i < n; i++) {
         if (vr[i] == VR_STEPS) value[i] = inst->data.steps;
         else if (vr[i] == VR_FAIL_STATUS) value[i] = inst->data.fail_status;
+        else if (vr[i] == VR_OFFSET) value[i] = inst->data.offset;
+        else if (vr[i] == VR_COUNT) value[i] = inst->data.steps + inst->data.offset;
         else return no_variable(inst, "Integer", vr[i]);
     }
     return fmi2OK;
@@ -138,8 +140,9 @@ fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     Instance *inst = c;
     REQUIRE("fmi2GetBoolean", READABLE);
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] != VR_HOLD) return no_variable(inst, "Boolean", vr[i]);
-        value[i] = inst->data.hold;
+        if (vr[i] == VR_ODD) value[i] = (inst->data.steps & 1) ? fmi2True : fmi2False;
+        else if (vr[i] == VR_HOLD) value[i] = inst->data.hold;
+        else return no_variable(inst, "Boolean", vr[i]);
     }
     return fmi2OK;
 }
@@ -174,6 +177,10 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
                           const fmi2Integer value[]) {
     Instance *inst = c;
     for (size_t i = 0; i < n; i++) {
+        if (vr[i] == VR_OFFSET) {
+            inst->data.offset = value[i];
+            continue;
+        }
         if (vr[i] != VR_FAIL_STATUS || !mode_is(&inst->data, IN(INSTANTIATED) | IN(INITIALIZATION)))
             return no_variable(inst, "Integer", vr[i]);
         inst->data.fail_status = value[i];

@@ -171,6 +171,8 @@ fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[], si
     for (size_t i = 0; i < n; i++) {
         if (vr[i] == VR_STEPS) values[i] = inst->data.steps;
         else if (vr[i] == VR_FAIL_STATUS) values[i] = inst->data.fail_status;
+        else if (vr[i] == VR_OFFSET) values[i] = inst->data.offset;
+        else if (vr[i] == VR_COUNT) values[i] = inst->data.steps + inst->data.offset;
         else return no_variable(inst, "Int32", vr[i]);
     }
     return fmi3OK;
@@ -182,8 +184,9 @@ fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], 
     REQUIRE("fmi3GetBoolean", READABLE);
     if (n_values < n) return fmi3Error;
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] != VR_HOLD) return no_variable(inst, "Boolean", vr[i]);
-        values[i] = inst->data.hold != 0;
+        if (vr[i] == VR_ODD) values[i] = (inst->data.steps & 1) != 0;
+        else if (vr[i] == VR_HOLD) values[i] = inst->data.hold != 0;
+        else return no_variable(inst, "Boolean", vr[i]);
     }
     return fmi3OK;
 }
@@ -233,6 +236,10 @@ fmi3Status fmi3SetInt32(fmi3Instance instance, const fmi3ValueReference vr[], si
     Instance *inst = instance;
     if (n_values < n) return fmi3Error;
     for (size_t i = 0; i < n; i++) {
+        if (vr[i] == VR_OFFSET) {
+            inst->data.offset = values[i];
+            continue;
+        }
         if (vr[i] != VR_FAIL_STATUS || !mode_is(&inst->data, IN(INSTANTIATED) | IN(INITIALIZATION)))
             return no_variable(inst, "Int32", vr[i]);
         inst->data.fail_status = values[i];
@@ -280,12 +287,24 @@ fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference vr[], s
 
 NO_VARIABLES(Float32, fmi3Float32)
 NO_VARIABLES(Int8, fmi3Int8)
-NO_VARIABLES(UInt8, fmi3UInt8)
+NO_VARIABLES_SET(UInt8, fmi3UInt8)
 NO_VARIABLES(Int16, fmi3Int16)
 NO_VARIABLES(UInt16, fmi3UInt16)
 NO_VARIABLES(UInt32, fmi3UInt32)
 NO_VARIABLES(Int64, fmi3Int64)
 NO_VARIABLES_SET(UInt64, fmi3UInt64)
+
+fmi3Status fmi3GetUInt8(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
+                        fmi3UInt8 values[], size_t n_values) {
+    Instance *inst = instance;
+    REQUIRE("fmi3GetUInt8", READABLE);
+    if (n_values < n) return fmi3Error;
+    for (size_t i = 0; i < n; i++) {
+        if (vr[i] != VR_COUNT8) return no_variable(inst, "UInt8", vr[i]);
+        values[i] = (fmi3UInt8)((inst->data.steps + inst->data.offset) & 0xFF);
+    }
+    return fmi3OK;
+}
 
 fmi3Status fmi3GetUInt64(fmi3Instance instance, const fmi3ValueReference vr[], size_t n,
                          fmi3UInt64 values[], size_t n_values) {

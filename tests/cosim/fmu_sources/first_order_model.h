@@ -5,7 +5,8 @@
  *
  * stepped exactly under a held input: y(t + h) = u + (y(t) - u) * exp(-k h).
  * Outputs: y; yu = y + d * u (direct feedthrough on u); z = 2 y; steps (number of
- * completed steps).  The Boolean input `hold` freezes y.  A step that would end after
+ * completed steps); count = steps + offset (Integer input offset), odd (Boolean, steps
+ * odd) and, in FMI 3, count8 = count mod 256 (UInt8).  The Boolean input `hold` freezes y.  A step that would end after
  * `fail_time` returns `fail_status` (2 = discard, 3 = error) and changes nothing.  A step
  * that would end after `stop_time` changes nothing and asks the importer to stop the
  * simulation (FMI 2: fmi2Discard with fmi2Terminated true; FMI 3: terminateSimulation).
@@ -30,7 +31,10 @@ enum {
     VR_TIME,                                                           /* FMI 3: independent */
     VR_STOP_TIME,                                                      /* Real, kept apart */
     /* FMI 3 arrays, declared only by the array tests: y_vec = A u_vec, n sizes both */
-    VR_U_VEC, VR_Y_VEC, VR_A, VR_N
+    VR_U_VEC, VR_Y_VEC, VR_A, VR_N,
+    /* declared only by the counter tests: count = steps + offset, odd = steps is odd */
+    VR_OFFSET, VR_COUNT, VR_ODD, VR_COUNT8  /* Integer input, Integer output, Boolean
+                                               output, FMI 3 UInt8 output (count mod 256) */
 };
 #define N_VEC 2
 #define LABEL_SIZE 128
@@ -49,6 +53,7 @@ typedef struct {
     int steps;
     int fail_status;
     int hold;
+    int offset;
     char label[LABEL_SIZE];
     double time;
     double stop_time;
