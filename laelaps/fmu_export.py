@@ -218,8 +218,11 @@ class ComponentSlave(Fmi2Slave):
         try:
             self.component.do_step(current_time, step_size)
         except Exception as exc:  # noqa: BLE001 - reported to the importer as a failed step
+            # raised, not returned False: pythonfmu answers False with fmi2Discard and
+            # fmi2Terminated, which an importer reads as a request to stop, and an
+            # exception with fmi2Error, a failed step
             self.log(f"step at t = {current_time} s failed: {exc}")
-            return False
+            raise
         return True
 
     def terminate(self) -> None:
