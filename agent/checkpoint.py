@@ -140,8 +140,11 @@ def check_compatible(path: str | os.PathLike, payload: Mapping[str, Any], obs_di
                      act_dim: int, hidden: tuple[int, ...]) -> None:
     """Refuse a checkpoint made for other observation/action sizes or network sizes."""
     try:
+        sizes = payload["config"]["hidden"]
+        if not isinstance(sizes, list | tuple):   # a tensor here would be indexed, not read
+            raise TypeError(f"config.hidden is a {type(sizes).__name__}, expected a list")
         have = (int(payload["obs_dim"]), int(payload["act_dim"]),
-                tuple(int(h) for h in payload["config"]["hidden"]))
+                tuple(int(h) for h in sizes))
     except (KeyError, IndexError, TypeError, ValueError, RuntimeError, OverflowError) as exc:
         raise CheckpointError(f"checkpoint {path} does not record its network sizes (obs_dim, "
                               f"act_dim, config.hidden): {_first_line(exc)}") from None
