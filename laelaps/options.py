@@ -162,3 +162,20 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
 def one_line(text: str) -> str:
     """``text`` with its whitespace runs (newlines too) as single spaces."""
     return " ".join(text.split())
+
+
+def add_policy_task_arguments(parser: argparse.ArgumentParser) -> None:
+    """POLICY, [SCENARIO], ``--time-limit`` and ``--start-jitter``: what every command that
+    runs a policy's episodes takes (``evaluate``, ``sweep``)."""
+    parser.add_argument("policy", metavar="POLICY",
+                        help="trained actor (.pt), or 'baseline' for fixed ellipse centres")
+    parser.add_argument("scenario", metavar="SCENARIO", nargs="?", default=None,
+                        help="scenario file of the task (TOML; default: the task named in "
+                             "the policy's card)")
+    parser.add_argument("--time-limit", type=float, default=None,
+                        help="episode time limit, s (default: the scenario's [task] "
+                             "time_limit, else 30)")
+    parser.add_argument("--start-jitter", type=float, default=0.21, metavar="S",
+                        help="seeded random start, 0..S s of neutral trotting before each "
+                             "episode (default 0.21 s, one gait cycle; 0: identical starts)")
+

@@ -21,7 +21,6 @@ import io
 import itertools
 import json
 import math
-import tomllib
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -83,11 +82,10 @@ def parse_grid(text: str) -> Grid:
 
 
 def _value(raw: str) -> Any:
-    try:
-        value = tomllib.loads(f"v = {raw}")["v"]
-    except tomllib.TOMLDecodeError:
-        return raw
-    return value if isinstance(value, bool | int | float | str) else raw
+    from cosim.scenario import parse_value
+
+    value = parse_value(raw)
+    return raw if isinstance(value, list) else value     # one grid value, not a list
 
 
 def _is_number(value: Any) -> bool:

@@ -50,13 +50,13 @@ from .model import (
     ScenarioError,
 )
 from .parser import read_scenario
-from .settings import parse_setting
+from .settings import parse_setting, parse_value
 from .sources import Sources
 from .text import toml_key
 
 __all__ = [
     "ALGORITHMS", "COMPONENT_KEYS", "CONNECT_KEYS", "PLOT_KEYS", "RECORD_KEYS",
     "SIMULATION_KEYS", "TOP_KEYS", "ComponentSpec", "Overlay", "PlotSpec", "Scenario",
-    "ScenarioError", "Sources", "compose_scenario", "load_scenario", "parse_setting",
+    "ScenarioError", "Sources", "compose_scenario", "load_scenario", "parse_setting", "parse_value",
     "read_scenario", "toml_key",
 ]

@@ -37,14 +37,18 @@ def parse_setting(text: str) -> tuple[str, Any]:
     if not eq or not comp or not dot or not var or not raw:
         raise ConfigurationError(f"--set {text!r}: expected COMPONENT.NAME=VALUE, "
                                  "e.g. plant.rolling_toes=true or controller.pid.d=20")
+    return name, parse_value(raw)
+
+
+def parse_value(raw: str) -> Any:
+    """A command-line value read as TOML (``true``, ``20``, ``2.5e-4``, ``"flat"``,
+    ``[10, -10]``), else the text as written (also for a TOML date, time or table)."""
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
     except tomllib.TOMLDecodeError:
-        value = raw
+        return raw
     items = value if isinstance(value, list) else [value]
-    if not all(isinstance(v, bool | int | float | str) for v in items):
-        value = raw     # a TOML date, time or table: taken as written
-    return name, value
+    return value if all(isinstance(v, bool | int | float | str) for v in items) else raw
 
 
 def with_settings(scenario: Scenario, settings: Mapping[str, Any],

@@ -29,14 +29,9 @@ def option_arg(text: str) -> tuple[str, Any]:
     if not eq or not name.isidentifier() or not raw:
         raise argparse.ArgumentTypeError(f"expected NAME=VALUE, e.g. terrain=ramp or "
                                          f"rolling_toes=true, got {text!r}")
-    try:
-        value = tomllib.loads(f"v = {raw}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = raw
-    items = value if isinstance(value, list) else [value]
-    if not all(isinstance(v, bool | int | float | str) for v in items):
-        value = raw     # a TOML date, time or table: taken as written
-    return name, value
+    from cosim.scenario import parse_value
+
+    return name, parse_value(raw)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

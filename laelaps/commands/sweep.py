@@ -4,18 +4,14 @@ from __future__ import annotations
 
 import argparse
 
-from ..options import add_settings_option
+from ..options import add_policy_task_arguments, add_settings_option
 
 NAME = "sweep"
 HELP = "evaluate a policy on every combination of parameter grids"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("policy", metavar="POLICY",
-                        help="trained actor (.pt), or 'baseline' for fixed ellipse centres")
-    parser.add_argument("scenario", metavar="SCENARIO", nargs="?", default=None,
-                        help="scenario file of the task (TOML; default: the task named in "
-                             "the policy's card)")
+    add_policy_task_arguments(parser)
     parser.add_argument("--grid", action="append", default=[], metavar="NAME=v1,v2,...",
                         help="values of one sweep dimension, repeatable (every combination "
                              "is evaluated): a component option or parameter as --set takes "
@@ -25,12 +21,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="episodes of each combination (default 10)")
     parser.add_argument("--seed", type=int, default=1000,
                         help="seed of each combination's first episode (default 1000)")
-    parser.add_argument("--time-limit", type=float, default=None,
-                        help="episode time limit, s (default: the scenario's [task] "
-                             "time_limit, else 30)")
-    parser.add_argument("--start-jitter", type=float, default=0.21, metavar="S",
-                        help="seeded random start, 0..S s of neutral trotting before each "
-                             "episode (default 0.21 s)")
     parser.add_argument("--workers", type=int, default=1, metavar="N",
                         help="processes of the local pool, or CPUs of the local Ray "
                              "cluster (default 1); the table is the same for any number")
