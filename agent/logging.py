@@ -7,7 +7,9 @@ evaluation, with the columns :data:`CSV_COLUMNS` (blank where a row has no value
 ``step`` (agent steps so far), ``episode`` (training episodes finished),
 ``episode_reward``, ``eval_reward`` (mean over the evaluation episodes),
 ``critic_loss``, ``actor_loss``, ``q_mean`` (means over the gradient steps since the
-previous row) and ``steps_per_s`` (agent steps per wall-clock second over that span).
+previous row), ``steps_per_s`` (agent steps per wall-clock second over that span) and
+``wall_s`` (the run's training wall time so far, s, resumes included; on an evaluation
+row, when its actor was taken).
 The same values go to TensorBoard under ``train/``, ``eval/``, ``loss/`` and ``perf/``.
 
 On resume the rows (and TensorBoard events) written after the checkpoint's step are
@@ -26,7 +28,7 @@ from typing import Any
 from .checkpoint import atomic_write_bytes
 
 CSV_COLUMNS = ("step", "episode", "episode_reward", "eval_reward", "critic_loss",
-               "actor_loss", "q_mean", "steps_per_s")
+               "actor_loss", "q_mean", "steps_per_s", "wall_s")
 TB_TAGS = {
     "episode_reward": "train/episode_reward", "eval_reward": "eval/reward",
     "critic_loss": "loss/critic", "actor_loss": "loss/actor", "q_mean": "train/q_mean",
@@ -107,9 +109,10 @@ def _fmt(v: Any) -> str:
 def _truncate_csv(path: Path, last_step: int) -> None:
     with open(path, newline="", encoding="utf-8") as f:
         rows = list(csv.reader(f))
-    ours = bool(rows) and tuple(rows[0]) == CSV_COLUMNS   # a foreign header: start afresh
-    kept = [list(CSV_COLUMNS)] + [r for r in rows[1:] if ours and r and r[0].isdigit()
-                                  and int(r[0]) <= last_step]
+    width = len(rows[0]) if rows else 0     # a log written before a column was added
+    ours = width > 0 and tuple(rows[0]) == CSV_COLUMNS[:width]   # foreign: start afresh
+    kept = [list(CSV_COLUMNS)] + [r + [""] * (len(CSV_COLUMNS) - width) for r in rows[1:]
+                                  if ours and r and r[0].isdigit() and int(r[0]) <= last_step]
     buf = io.StringIO()
     csv.writer(buf).writerows(kept)
     atomic_write_bytes(path, buf.getvalue().encode("utf-8"))
@@ -119,5 +122,6 @@ def read_csv(path: str | os.PathLike) -> dict[str, list[float]]:
     """Read ``progress.csv`` back as columns of floats (NaN where blank)."""
     with open(path, newline="", encoding="utf-8") as f:
         rows = list(csv.DictReader(f))
-    return {c: [float(r[c]) if r[c] != "" else math.nan for r in rows] for c in CSV_COLUMNS}
+    return {c: [float(r[c]) if r.get(c) not in ("", None) else math.nan for r in rows]
+            for c in CSV_COLUMNS}
 

@@ -342,7 +342,8 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
         now = time.perf_counter()
         means = sums / n_updates if n_updates else [None] * 3
         row = {"critic_loss": means[0], "actor_loss": means[1], "q_mean": means[2],
-               "steps_per_s": window_steps / max(now - t_window, 1e-9)}
+               "steps_per_s": window_steps / max(now - t_window, 1e-9),
+               "wall_s": wall_before + now - t_start}
         sums, n_updates, window_steps, t_window = np.zeros(3), 0, 0, now
         return row
 
@@ -351,7 +352,8 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
             finished.append(res)
             reward = res.mean_reward
             loop.last_eval_reward = reward
-            logger.log(res.step, episode=loop.episode, eval_reward=reward)
+            logger.log(res.step, episode=loop.episode, eval_reward=reward,
+                       wall_s=taken_at.pop(res.step, None))
             if reward > loop.best_eval_reward:
                 loop.best_eval_reward = reward
                 export_policy(pending_actors[res.step], out / BEST_ACTOR_NAME,
@@ -360,6 +362,7 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
             bar.update(loop.step, force=True, eval=reward)
 
     pending_actors: dict[int, Any] = {}
+    taken_at: dict[int, float] = {}       # training wall time when each evaluated actor was taken
     try:
         while loop.step < config.total_steps:
             action = agent.act(obs, explore=True)
@@ -385,6 +388,7 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
                 obs = next_obs
             if loop.step % config.eval_interval == 0 or loop.step == config.total_steps:
                 pending_actors[loop.step] = _actor_copy(agent)
+                taken_at[loop.step] = wall_before + time.perf_counter() - t_start
                 if config.keep_actors:
                     export_policy(agent.actor, out / SNAPSHOT_ACTOR_NAME.format(step=loop.step),
                                   {"step": loop.step, **seen})

@@ -27,7 +27,7 @@ PLANTS = {"minimal": (str(MINIMAL),), "exudyn-reduced": ()}
 """Overlays that pick each plant (the task file's own plant is the reduced Exudyn one)."""
 SECONDS = 0.5
 """Simulated time of each trajectory, s."""
-WALL_COLUMNS = ("steps_per_s",)
+WALL_COLUMNS = ("steps_per_s", "wall_s")
 """Columns of progress.csv that depend on wall-clock time (excluded from the comparison)."""
 
 
