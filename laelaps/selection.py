@@ -209,14 +209,8 @@ def select_command(args: argparse.Namespace) -> int:
                        f"{seeds[0]}-{seeds[-1]}; expected fresh seeds")
     for _, path in actors:
         check_fits(str(path), env_fn.config)
-    settings = {"scenario": str(Path(args.scenario).resolve()),
-                "settings": json.loads(json.dumps(dict(env_fn.settings))),
-                "overlays": json.loads(json.dumps(list(env_fn.overlays))), "seeds": seeds,
-                "time_limit": env_fn.config.time_limit, "start_jitter": args.start_jitter}
-    settings["starts"] = list(range(count)) if every else None   # None: seeded draws
-    # the task as run (agent period, observation, weights, ...): an edited [task] table
-    # must not reuse evaluations made under the old one; JSON types, as the cache holds
-    settings["task"] = json.loads(json.dumps(asdict(env_fn.config)))
+    settings = _settings(Path(args.scenario), env_fn, seeds, args.start_jitter,
+                         list(range(count)) if every else None)
     first = _evaluate_all(env_fn, actors, run / SELECTION_DIR / (EXACT_DIR if every else ""),
                           settings, args.workers)
     rows = _ranking(actors, first, args.drift_limit, args.rank_by)
@@ -251,6 +245,39 @@ def select_command(args: argparse.Namespace) -> int:
         write_atomic(run / SELECTION_FILE, json.dumps(table, indent=2) + "\n")
     print((run / SELECTION_FILE).resolve())
     return 0
+
+
+def _settings(scenario: Path, env_fn: Any, seeds: list[int], start_jitter: float,
+              starts: list[int] | None) -> dict[str, Any]:
+    """What an evaluation of the selection is made with (its cache key): the scenario,
+    ``--set`` settings, overlays, seeds, starts (None: seeded draws) and the task as run
+    (agent period, observation, weights, ...: an edited ``[task]`` table must not reuse
+    evaluations made under the old one), in JSON types, as the cache holds them."""
+    return {"scenario": str(scenario.resolve()),
+            "settings": json.loads(json.dumps(dict(env_fn.settings))),
+            "overlays": json.loads(json.dumps(list(env_fn.overlays))), "seeds": seeds,
+            "time_limit": env_fn.config.time_limit, "start_jitter": start_jitter,
+            "starts": starts, "task": json.loads(json.dumps(asdict(env_fn.config)))}
+
+
+def rank_kept_actors(run: Path, scenario: Path, env_fn: Any, actors: list[tuple[int, Path]],
+                     seeds: list[int], drift_limit: float = 0.05, rank_by: str = "on-target",
+                     workers: int = 1) -> dict[str, Any]:
+    """Rank ``actors`` (:func:`kept_actors` of ``run``) on seeded episodes of ``env_fn``'s
+    task; write and return the table of ``RUN/selection.json`` (``ranking`` best first).
+
+    The seeded first stage of ``laelaps select``, for a training recipe's own choice.
+    """
+    settings = _settings(scenario, env_fn, seeds, env_fn.config.start_jitter, None)
+    reports = _evaluate_all(env_fn, actors, run / SELECTION_DIR, settings, workers)
+    rows = _ranking(actors, reports, drift_limit, rank_by)
+    test = homogeneity(rows)
+    table = {**settings, "drift_limit": drift_limit, "rank_by": rank_by, "ranking": rows,
+             "homogeneity": test}
+    print(f"{scenario.stem}: {len(rows)} actors, {_stage_words(False, seeds)}, best first")
+    _print_table(rows, test)
+    write_atomic(run / SELECTION_FILE, json.dumps(table, indent=2) + "\n")
+    return table
 
 
 def _stage_words(every: bool, seeds: list[int]) -> str:

@@ -10,7 +10,8 @@ from typing import Any
 
 from cosim.files import write_atomic
 
-from .options import CliError, overlays_of, settings_of
+from .options import CliError, preset_overlay, settings_of
+from .recipe import POLICY_NAME, Recipe, Selection
 from .tasks import scenario_env
 
 TRAIN_OUT = "runs"
@@ -56,9 +57,12 @@ def train_command(args: argparse.Namespace) -> int:
         if not (source.is_file() or (source / CHECKPOINT_NAME).is_file()):
             raise CliError(f"--init-checkpoint: no checkpoint file or run folder with one at "
                            f"{source}")
-    given_settings = settings_of(args)
+    recipe = recipe_of(path)
+    given_settings = {**recipe.settings, **settings_of(args)}
+    overlays = _overlays(args, recipe, path)
+    training = overlays + (({"task": recipe.task},) if recipe.task else ())
     scenario, env_fn = scenario_env(path, args.time_limit, args.start_jitter, given_settings,
-                                    overlays_of(args))
+                                    training)
     if args.resume and not args.out:
         raise CliError("--resume: give the run folder to continue with --out RUN")
     out = Path(args.out) if args.out else _new_run_folder(scenario.name)
@@ -67,8 +71,10 @@ def train_command(args: argparse.Namespace) -> int:
     run_own = _run_config(out) if args.resume else {}
     own_ddpg = run_own.get("ddpg", {})
     given = {f.name: getattr(args, f"ddpg_{f.name}", None) for f in fields(DDPGConfig)}
-    ddpg = {name: value if value is not None else own_ddpg.get(name, getattr(base.ddpg, name))
-            for name, value in given.items()}   # a resume takes the run's own if not given
+    # a flag, else (on a resume) the run's own, else the recipe's, else the paper's
+    ddpg = {name: value if value is not None else
+            own_ddpg.get(name, recipe.ddpg.get(name, getattr(base.ddpg, name)))
+            for name, value in given.items()}
     if ddpg["batch_size"] > ddpg["buffer_size"] >= 1:
         raise CliError(f"--batch-size {ddpg['batch_size']} exceeds the replay buffer "
                        f"({ddpg['buffer_size']} transitions)")
@@ -80,22 +86,91 @@ def train_command(args: argparse.Namespace) -> int:
             message = message.replace(f"DDPGConfig.{name} ", f"--{flag} ")
         raise CliError(message) from None
 
-    def own(name: str) -> Any:
-        return run_own.get(name, getattr(base, name))
+    def own(name: str, recipe_value: Any = None) -> Any:
+        return run_own.get(name, getattr(base, name) if recipe_value is None else recipe_value)
 
-    config = replace(base, keep_actors=args.keep_actors or bool(own("keep_actors")),
-                     total_steps=args.steps or own("total_steps"),
-                     eval_interval=args.eval_interval or own("eval_interval"),
+    select = recipe.select if args.select_episodes != 0 else None
+    if select is not None and args.select_episodes is not None:
+        select = replace(select, episodes=args.select_episodes)
+    config = replace(base, keep_actors=(args.keep_actors or bool(own("keep_actors"))
+                                        or select is not None),
+                     total_steps=args.steps or own("total_steps", recipe.steps),
+                     eval_interval=args.eval_interval or own("eval_interval",
+                                                             recipe.eval_interval),
                      parallel_eval=not args.serial and bool(own("parallel_eval")),
                      init_policy=args.init_policy, init_checkpoint=args.init_checkpoint,
                      ddpg=ddpg_config)
+    if scenario.train:
+        print(f"recipe of {path}: {describe_recipe(recipe, config, select)}")
     result = train(env_fn, config, out, resume=args.resume)
     from .report import write_report
 
     write_report(out)     # report.html: the curves, the last evaluation, the settings
     print(f"trained {scenario.name}: best evaluation reward {result_best(result)}")
+    if select is not None:
+        _, select_env = scenario_env(path, args.time_limit, args.start_jitter, given_settings,
+                                     overlays)
+        choose_policy(out, path, select_env, select)
     print(out.resolve())
     return 0
+
+
+def recipe_of(path: Path) -> Recipe:
+    """The checked ``[train]`` table of the scenario file at ``path`` (empty: none)."""
+    from cosim.errors import ConfigurationError
+    from cosim.scenario import read_scenario
+
+    try:
+        table = read_scenario(path).train
+    except (ConfigurationError, OSError) as exc:
+        raise CliError(str(exc)) from None
+    return Recipe.from_table(table, str(path))
+
+
+def _overlays(args: argparse.Namespace, recipe: Recipe, path: Path) -> tuple[Any, ...]:
+    """The plant and controller overlays: a flag's, else the recipe's (a file named there
+    is found from the scenario's folder)."""
+    out = []
+    for kind in ("plant", "controller"):
+        flag, own = getattr(args, kind, None), getattr(recipe, kind)
+        if flag is not None:
+            out.append(preset_overlay(kind, flag))
+        elif own is not None:
+            is_file = own.endswith((".toml", ".fmu")) or "/" in own
+            out.append(preset_overlay(kind, str(path.parent / own) if is_file else own))
+    return tuple(out)
+
+
+def describe_recipe(recipe: Recipe, config: Any, select: Selection | None) -> str:
+    """One line: what the run does (plant, steps, training-only task changes, DDPG
+    settings that are not the paper's, the selection)."""
+    plant = recipe.plant or "the file's own"
+    words = [f"plant {plant}", f"{config.total_steps} steps"]
+    words += [f"{k} = {v}" for k, v in recipe.settings.items()]
+    words += [f"task {k} = {v}" for k, v in recipe.task.items()]
+    words += [f"{k} = {v}" for k, v in recipe.ddpg.items()]
+    if select is not None:
+        seeds = select.seeds()
+        words.append(f"then the last {select.last} kept actors ranked on seeds {seeds[0]}-"
+                     f"{seeds[-1]}")
+    return ", ".join(words)
+
+
+def choose_policy(run: Path, scenario: Path, env_fn: Any, select: Selection) -> Path:
+    """Rank the run's last kept actors on ``select``'s seeds; copy the first to
+    ``RUN/policy.pt`` (atomically) and return its path."""
+    from .selection import kept_actors, rank_kept_actors
+
+    actors = kept_actors(run)[-select.last:]
+    if not actors:
+        raise CliError(f"{run} holds no kept actors (actor_step_*.pt) to choose from")
+    table = rank_kept_actors(run, scenario, env_fn, actors, select.seeds(),
+                             select.drift_limit, select.rank_by)
+    best = table["ranking"][0]
+    target = run / POLICY_NAME
+    write_atomic(target, Path(best["actor"]).read_bytes())
+    print(f"chosen: step {best['step']} -> {target}")
+    return target
 
 
 SETTINGS_NAME = "settings.json"

@@ -26,7 +26,7 @@ if TYPE_CHECKING:  # pragma: no cover
 ALGORITHMS = ("gauss-seidel", "jacobi")
 
 TOP_KEYS = ("extends", "description", "connections", "simulation", "components", "connect",
-            "inputs", "record", "plots", "task")
+            "inputs", "record", "plots", "task", "train")
 SIMULATION_KEYS = ("step_size", "stop_time", "start_time", "algorithm")
 COMPONENT_KEYS = ("type", "fmu", "rate", "options", "parameters")
 CONNECT_KEYS = ("from", "to")
@@ -109,7 +109,10 @@ class Scenario:
     output of every component is recorded). ``task`` is the file's ``[task]`` table as
     written (numbers, strings, booleans and arrays of them; its ``randomize_parameters``
     key may hold a table of such): settings for whoever runs the scenario as a task, such
-    as :class:`agent.LaelapsEnv`, which checks its keys. The master ignores it.
+    as :class:`agent.LaelapsEnv`, which checks its keys. ``train`` is the file's
+    ``[train]`` table as written (plain values and tables of them, nested up to three
+    levels): the training recipe that ``laelaps train`` runs and checks. The master
+    ignores both.
     """
 
     path: Path
@@ -126,6 +129,7 @@ class Scenario:
     decimation: int = 1
     plots: tuple[PlotSpec, ...] = ()
     task: dict[str, Any] = field(default_factory=dict)
+    train: dict[str, Any] = field(default_factory=dict)
     sources: Sources = field(default_factory=dict, compare=False, repr=False)
 
     # ------------------------------------------------------------------ small helpers

@@ -141,14 +141,15 @@ class Parser:
         walk(value, "")
         return out
 
-    def plain_table(self, value: Any, key: str, sub_tables: tuple[str, ...] = ()
-                    ) -> dict[str, Any]:
+    def plain_table(self, value: Any, key: str, sub_tables: tuple[str, ...] = (),
+                    depth: int = 0) -> dict[str, Any]:
         """A table of name -> number, string, boolean or array of those; the keys in
-        ``sub_tables`` may instead hold one level of such a table."""
+        ``sub_tables`` may instead hold one level of such a table, and with ``depth`` > 0
+        any key may hold such a table, nested ``depth`` levels deep."""
         self.table(value, key, None)
         for k, v in value.items():
-            if k in sub_tables and isinstance(v, dict):
-                self.plain_table(v, join(key, k))
+            if isinstance(v, dict) and (k in sub_tables or depth > 0):
+                self.plain_table(v, join(key, k), depth=max(depth - 1, 0))
                 continue
             items = v if isinstance(v, list) else [v]
             for item in items:
@@ -200,9 +201,10 @@ class Parser:
         plots = self.plot_specs(data.get("plots", []), names)
         task = self.plain_table(data.get("task", {}), "task",
                                 sub_tables=("randomize_parameters",))
+        train = self.plain_table(data.get("train", {}), "train", depth=2)
         return Scenario(self.path.resolve(), step, stop, start, algorithm, description,
                         components, connect, connections, inputs, record, decimation, plots,
-                        task, self.sources)
+                        task, train, self.sources)
 
     def component(self, name: str, spec: Any) -> ComponentSpec:
         key = f"components.{toml_key(name)}"

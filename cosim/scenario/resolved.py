@@ -48,6 +48,8 @@ def resolved(scenario: Scenario, master: Master | None = None) -> dict[str, Any]
         out["plots"] = plots
     if scenario.task:
         out["task"] = dict(scenario.task)
+    if scenario.train:
+        out["train"] = dict(scenario.train)
     return out
 
 

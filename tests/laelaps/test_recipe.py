@@ -1,0 +1,89 @@
+"""The scenario's ``[train]`` table: checked in one line per mistake, and run by `laelaps train`."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from laelaps.cli import main
+from laelaps.options import CliError
+from laelaps.recipe import POLICY_NAME, Recipe, Selection
+from laelaps.training import recipe_of
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_the_shipped_tasks_carry_the_recipe():
+    up = recipe_of(ROOT / "scenarios" / "ramp_up_10.toml")
+    down = recipe_of(ROOT / "scenarios" / "ramp_down_10.toml")   # extends the up-ramp task
+    assert up == down
+    assert up.plant == "minimal" and up.steps == 10_000 and up.task["w_drift"] == 5.0
+    assert up.select == Selection(last=6, episodes=10, seed=100)
+    assert not set(up.select.seeds()) & set(range(1000, 1020))   # apart from the reported
+
+
+@pytest.mark.parametrize("table, match", [
+    ({"stpes": 3}, "[train] stpes: got 'stpes', expected one of the keys"),
+    ({"steps": 0}, "[train] steps: got 0, expected a whole number of agent steps >= 1"),
+    ({"steps": 2.5}, "[train] steps: got 2.5"),
+    ({"plant": 3}, "[train] plant: got 3, expected a preset name"),
+    ({"ddpg": {"actor_rate": 1e-3}}, "[train] ddpg.actor_rate: got 'actor_rate', expected a "
+                                     "DDPG setting"),
+    ({"ddpg": 3}, "[train] ddpg: got 3, expected a table"),
+    ({"select": {"episodes": 0}}, "[train] select.episodes: got 0, expected a whole number >= 1"),
+    ({"select": {"rank_by": "luck"}}, "[train] select.rank_by: got 'luck'"),
+    ({"select": {"drift_limit": -1}}, "[train] select.drift_limit: got -1"),
+    ({"select": {"lats": 2}}, "[train] select.lats: got 'lats', expected one of last"),
+])
+def test_a_bad_recipe_is_a_one_line_error(table, match):
+    with pytest.raises(CliError) as err:
+        Recipe.from_table(table, "task.toml")
+    message = str(err.value)
+    assert message.startswith("task.toml: ") and match in message and "\n" not in message
+
+
+def test_a_bad_recipe_in_a_file_stops_train_in_one_line(tmp_path, capsys):
+    task = tmp_path / "task.toml"
+    task.write_text(f'extends = "{ROOT / "scenarios" / "ramp_up_10.toml"}"\n'
+                    "[train.ddpg]\ntua = 0.1\n")
+    assert main(["train", str(task), "--steps", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "[train] ddpg.tua" in err[0]
+
+
+def test_train_runs_the_recipe_and_a_flag_wins(tmp_path, capsys):
+    """The table's plant, training-only task changes, DDPG settings and the choice of the
+    policy, all from the file; --steps from the command line."""
+    task = tmp_path / "task.toml"
+    task.write_text(f'extends = "{ROOT / "scenarios" / "ramp_up_10.toml"}"\n'
+                    "[train]\nsteps = 500\neval_interval = 2\n"
+                    "[train.ddpg]\ntau = 0.01\nbuffer_size = 600\n"
+                    "[train.select]\nlast = 2\nepisodes = 1\nseed = 7\n")
+    out = tmp_path / "run"
+    assert main(["train", str(task), "--steps", "4", "--time-limit", "1", "--serial",
+                 "--seed", "3", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "recipe of" in printed and "plant minimal" in printed
+    config = json.loads((out / "config.json").read_text())
+    assert config["total_steps"] == 4 and config["eval_interval"] == 2
+    assert config["ddpg"]["tau"] == 0.01 and config["ddpg"]["buffer_size"] == 600
+    assert config["ddpg"]["seed"] == 3 and config["ddpg"]["actor_lr"] == 1e-4  # the paper's
+    assert config["keep_actors"]                  # the choice needs the kept actors
+    selection = json.loads((out / "selection.json").read_text())
+    assert [r["step"] for r in sorted(selection["ranking"], key=lambda r: r["step"])] == [2, 4]
+    assert selection["seeds"] == [7]
+    # the choice runs the file's own task on the training plant: not the training weights
+    assert selection["task"]["w_drift"] == 2.0 and not selection["task"]["randomize_parameters"]
+    assert any("minimal" in str(o) for o in selection["overlays"])
+    chosen = selection["ranking"][0]["actor"]
+    assert (out / POLICY_NAME).read_bytes() == Path(chosen).read_bytes()
+
+
+def test_select_episodes_zero_skips_the_choice(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["train", str(ROOT / "scenarios" / "ramp_up_10.toml"), "--steps", "2",
+                 "--eval-interval", "1", "--time-limit", "1", "--serial", "--select-episodes",
+                 "0", "--out", str(out)]) == 0
+    assert not (out / POLICY_NAME).exists() and not (out / "selection.json").exists()
