@@ -15,6 +15,7 @@ from . import (
     export_ssp,
     figures,
     info,
+    replicate,
     report,
     results,
     run,
@@ -24,5 +25,5 @@ from . import (
 )
 
 #: Every subcommand module, as ``laelaps --help`` lists them.
-COMMANDS = (run, demo, info, train, evaluate, select, sweep, results, figures, animate, export_fmu,
-            export_ssp, report)
+COMMANDS = (run, demo, info, train, evaluate, select, replicate, sweep, results, figures, animate,
+            export_fmu, export_ssp, report)

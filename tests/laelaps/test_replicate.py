@@ -1,0 +1,69 @@
+"""`laelaps replicate`: the recipe on several seeds, held-out evaluation, the spread."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from laelaps.cli import main
+from laelaps.replicate import markdown, summarize_replicates
+
+ROOT = Path(__file__).resolve().parents[2]
+UP = ROOT / "scenarios" / "ramp_up_10.toml"
+
+
+def test_replicate_trains_evaluates_and_resumes(tmp_path, capsys):
+    out = tmp_path / "rep"
+    args = ["replicate", str(UP), "--runs", "2", "--steps", "2", "--time-limit", "1",
+            "--select-episodes", "1", "--episodes", "2", "--plants", "minimal",
+            "--out", str(out)]
+    assert main(args) == 0
+    summary = json.loads((out / "replicate.json").read_text())
+    rows = summary["tasks"]["ramp_up_10"]["rows"]
+    assert [r["run"] for r in rows] == ["seed-1", "seed-2"]
+    for k, row in enumerate(rows, start=1):
+        run = out / "ramp_up_10" / f"seed-{k}"
+        assert json.loads((run / "config.json").read_text())["ddpg"]["seed"] == k
+        held = json.loads((run / "heldout-minimal" / "evaluation.json").read_text())
+        assert held["seeds"] == [1000, 1001] and row["minimal"]["episodes"] == 2
+        assert row["recipe_wall"] > 0
+    assert summary["held_out_seeds"] == [1000, 1001] and (out / "curves.png").is_file()
+    assert "### ramp_up_10" in (out / "replicate.md").read_text()
+    # again: every part is there, so nothing is trained or evaluated anew
+    before = (out / "ramp_up_10" / "seed-1" / "heldout-minimal" / "evaluation.json").stat()
+    capsys.readouterr()
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert printed.count("done before") == 2 and "evaluating" not in printed
+    after = (out / "ramp_up_10" / "seed-1" / "heldout-minimal" / "evaluation.json").stat()
+    assert before.st_mtime_ns == after.st_mtime_ns
+
+
+def test_the_summary_of_made_up_runs(tmp_path):
+    """Known counts in, the figures out: the IQM of 5 runs' rates, runs at the target,
+    the first crossing of the reward threshold."""
+    task = tmp_path / "ramp_up_10"
+    successes = [20, 19, 18, 10, 20]
+    for k, wins in enumerate(successes, start=1):
+        run = task / f"seed-{k}"
+        (run / "heldout-task").mkdir(parents=True)
+        episodes = [{"success": i < wins, "drift": 0.01 * (k if i == 0 else 1)}
+                    for i in range(20)]
+        (run / "heldout-task" / "evaluation.json").write_text(json.dumps(
+            {"episodes": 20, "episode": episodes}))
+        rows = ["step,episode,episode_reward,eval_reward,critic_loss,actor_loss,q_mean,"
+                "steps_per_s,wall_s", f"500,3,,{k - 1.5},,,,,60", f"1000,5,,{k + 0.5},,,,,120"]
+        (run / "progress.csv").write_text("\n".join(rows) + "\n")
+    summary = summarize_replicates(tmp_path, [tmp_path / "ramp_up_10.toml"], ["task"], 5,
+                                   0.05, 3.0, 18)
+    figures = summary["tasks"]["ramp_up_10"]
+    assert figures["task"]["runs_at_target"] == 4
+    assert abs(figures["task"]["iqm"] - (18 + 19 + 20) / 3 / 20) < 1e-12   # middle three
+    assert figures["task"]["low"] <= figures["task"]["iqm"] <= figures["task"]["high"]
+    rows = figures["rows"]
+    assert [r["steps_to_threshold"] for r in rows] == [None, None, 1000, 1000, 500]
+    assert [r["wall_to_threshold"] for r in rows] == [None, None, 120, 120, 60]
+    assert rows[4]["task"]["max_drift"] == 0.05 and rows[4]["task"]["within_drift"] == 20
+    assert figures["median_steps_to_threshold"] == 1000
+    text = markdown(summary)
+    assert "| seed-4 | - | 10/20 / 10, 0.040 | 1000 | 2.0 | - |" in text
