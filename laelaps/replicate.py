@@ -52,7 +52,7 @@ def _train_one(scenario: Path, seed: int, run: Path, extra: list[str]) -> dict[s
     if (run / POLICY_NAME).is_file():
         return {"run": str(run), "status": "done before"}
     run.mkdir(parents=True, exist_ok=True)
-    command = [sys.executable, "-m", "laelaps.cli", "train", str(scenario), "--seed", str(seed),
+    command = [sys.executable, "-m", "laelaps", "train", str(scenario), "--seed", str(seed),
                "--out", str(run), "--serial", *extra]
     if (run / CHECKPOINT_NAME).is_file():
         command.append("--resume")
