@@ -240,7 +240,8 @@ def replicate_command(args: argparse.Namespace) -> int:
              *(["--time-limit", str(args.time_limit)] if args.time_limit else []),
              *(["--select-episodes", str(args.select_episodes)]
                if args.select_episodes is not None else [])]
-    jobs = [(s, k, out / s.stem / f"seed-{k}") for s in scenarios for k in seeds]
+    # seed by seed, so that every task has its first runs when the study is cut short
+    jobs = [(s, k, out / s.stem / f"seed-{k}") for k in seeds for s in scenarios]
     with ThreadPoolExecutor(args.workers) as pool:
         for done in pool.map(lambda job: _train_one(*job, extra), jobs):
             print(f"{done['run']}: {done['status']}", flush=True)
