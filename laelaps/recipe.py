@@ -9,6 +9,7 @@ run's kept actors. A flag given on the command line wins over the table's value.
 .. code-block:: toml
 
     [train]
+    learner = "ddpg"           # or "td3", "sac" (Stable-Baselines3, an optional extra)
     plant = "minimal"          # a plant preset or overlay file; evaluation keeps the file's own
     steps = 10000              # agent steps
     eval_interval = 500        # agent steps between evaluations (and kept actors)
@@ -39,8 +40,11 @@ from typing import Any
 
 from .options import CliError
 
-RECIPE_KEYS = ("plant", "controller", "steps", "eval_interval", "set", "task", "ddpg",
-               "select")
+RECIPE_KEYS = ("learner", "plant", "controller", "steps", "eval_interval", "set", "task",
+               "ddpg", "select")
+LEARNERS = ("ddpg", "td3", "sac")
+"""Our DDPG, and Stable-Baselines3's TD3 and SAC (:mod:`agent.sb3_learner`) on the same
+settings where they have them."""
 POLICY_NAME = "policy.pt"
 """The run folder's chosen actor, when the recipe selects one."""
 
@@ -77,6 +81,7 @@ class Selection:
 class Recipe:
     """A scenario's ``[train]`` table, checked (the module's docstring shows one)."""
 
+    learner: str = "ddpg"
     plant: str | None = None
     controller: str | None = None
     steps: int | None = None
@@ -103,6 +108,8 @@ class Recipe:
         for key in table:
             if key not in RECIPE_KEYS:
                 fail(key, f"one of the keys {', '.join(RECIPE_KEYS)}", key)
+        if table.get("learner", "ddpg") not in LEARNERS:
+            fail("learner", f"one of {', '.join(LEARNERS)}", table["learner"])
         for key in ("plant", "controller"):
             if key in table and not isinstance(table[key], str):
                 fail(key, "a preset name or an overlay file", table[key])
@@ -137,6 +144,7 @@ class Recipe:
                     fail(f"select.{name}", "a whole number" + (" >= 0" if name == "seed"
                                                                else " >= 1"), value)
             select = Selection(**given)
-        return cls(table.get("plant"), table.get("controller"), table.get("steps"),
+        return cls(table.get("learner", "ddpg"), table.get("plant"), table.get("controller"),
+                   table.get("steps"),
                    table.get("eval_interval"), dict(table.get("set", {})),
                    dict(table.get("task", {})), dict(table.get("ddpg", {})), select)

@@ -49,12 +49,14 @@ def _train_one(scenario: Path, seed: int, run: Path, extra: list[str]) -> dict[s
     """Run (or resume) the recipe of ``scenario`` with ``seed`` into ``run``."""
     from agent.checkpoint import CHECKPOINT_NAME
 
+    from .training import SB3_CHECKPOINT_NAME
+
     if (run / POLICY_NAME).is_file():
         return {"run": str(run), "status": "done before"}
     run.mkdir(parents=True, exist_ok=True)
     command = [sys.executable, "-m", "laelaps", "train", str(scenario), "--seed", str(seed),
                "--out", str(run), "--serial", *extra]
-    if (run / CHECKPOINT_NAME).is_file():
+    if (run / CHECKPOINT_NAME).is_file() or (run / SB3_CHECKPOINT_NAME).is_file():
         command.append("--resume")
     began = time.perf_counter()
     with open(run / "train.log", "a", encoding="utf-8") as log:
@@ -236,7 +238,8 @@ def replicate_command(args: argparse.Namespace) -> int:
             preset_overlay("plant", p)           # an unknown preset: one line, before training
     out = Path(args.out)
     seeds = list(range(args.first_seed, args.first_seed + args.runs))
-    extra = [*(["--steps", str(args.steps)] if args.steps else []),
+    extra = [*(["--learner", args.learner] if args.learner else []),
+             *(["--steps", str(args.steps)] if args.steps else []),
              *(["--time-limit", str(args.time_limit)] if args.time_limit else []),
              *(["--select-episodes", str(args.select_episodes)]
                if args.select_episodes is not None else [])]

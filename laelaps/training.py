@@ -102,7 +102,16 @@ def train_command(args: argparse.Namespace) -> int:
                      ddpg=ddpg_config)
     if scenario.train:
         print(f"recipe of {path}: {describe_recipe(recipe, config, select)}")
-    result = train(env_fn, config, out, resume=args.resume)
+    learner = args.learner or run_own.get("learner") or recipe.learner
+    if learner != "ddpg" and (args.init_policy or args.init_checkpoint):
+        raise CliError(f"--init-policy and --init-checkpoint start our DDPG's networks; "
+                       f"the {learner} learner starts from scratch")
+    if learner == "ddpg":
+        result = train(env_fn, config, out, resume=args.resume)
+    else:
+        from agent.sb3_learner import train_sb3
+
+        result = train_sb3(env_fn, config, out, learner, resume=args.resume)
     from .report import write_report
 
     write_report(out)     # report.html: the curves, the last evaluation, the settings
@@ -173,6 +182,10 @@ def choose_policy(run: Path, scenario: Path, env_fn: Any, select: Selection) -> 
     return target
 
 
+SB3_CHECKPOINT_NAME = "sb3_checkpoint.json"
+"""A Stable-Baselines3 run's checkpoint record (:data:`agent.sb3_learner.SB3_CHECKPOINT_NAME`;
+named here so that reading a run folder needs no SB3)."""
+
 SETTINGS_NAME = "settings.json"
 """The run folder's record of the ``--set`` settings it was trained with."""
 
@@ -185,7 +198,7 @@ def _check_run_settings(out: Path, settings: dict[str, Any], resume: bool) -> No
     from agent.checkpoint import CHECKPOINT_NAME
 
     record = out / SETTINGS_NAME
-    trained = (out / CHECKPOINT_NAME).is_file()
+    trained = (out / CHECKPOINT_NAME).is_file() or (out / SB3_CHECKPOINT_NAME).is_file()
     if resume and trained:
         try:
             own = json.loads(record.read_text()) if record.is_file() else {}

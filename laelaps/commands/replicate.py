@@ -11,6 +11,9 @@ HELP = "run each task's training recipe on several seeds; held-out results with 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("scenarios", nargs="+", metavar="SCENARIO",
                         help="scenario files of the tasks (their [train] recipes)")
+    parser.add_argument("--learner", choices=("ddpg", "td3", "sac"), default=None,
+                        help="train with this learner instead of the recipe's (td3, sac: "
+                             "Stable-Baselines3)")
     parser.add_argument("--runs", type=int, default=5,
                         help="training seeds per task (default 5)")
     parser.add_argument("--first-seed", type=int, default=1,

@@ -50,6 +50,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--keep-actors", action="store_true",
                         help="also keep the actor of every evaluation (actor_step_NNNNNN.pt; "
                              "with --resume: the run's own unless given)")
+    parser.add_argument("--learner", choices=("ddpg", "td3", "sac"), default=None,
+                        help="ddpg (ours, the paper's), or Stable-Baselines3's td3 or sac on the "
+                             "same settings where they have them (default: the [train] "
+                             "table's, else ddpg)")
     parser.add_argument("--select-episodes", type=int, default=None, metavar="N",
                         help="episodes per actor of the recipe's choice of the shipped "
                              "actor (default: the [train.select] table's; 0: no choice)")

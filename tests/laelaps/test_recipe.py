@@ -87,3 +87,20 @@ def test_select_episodes_zero_skips_the_choice(tmp_path, capsys):
                  "--eval-interval", "1", "--time-limit", "1", "--serial", "--select-episodes",
                  "0", "--out", str(out)]) == 0
     assert not (out / POLICY_NAME).exists() and not (out / "selection.json").exists()
+
+
+def test_another_learner_trains_on_the_recipe_and_its_choice_works_alike(tmp_path, capsys):
+    """--learner td3: Stable-Baselines3 on the same env and settings; the run's kept
+    actors are ranked and the chosen one is policy.pt, as with our DDPG."""
+    pytest.importorskip("stable_baselines3")
+    out = tmp_path / "td3"
+    assert main(["train", str(ROOT / "scenarios" / "ramp_up_10.toml"), "--learner", "td3",
+                 "--steps", "4", "--eval-interval", "2", "--warmup", "2", "--batch-size", "2",
+                 "--hidden", "16", "16", "--time-limit", "1", "--serial", "--select-episodes",
+                 "1", "--out", str(out)]) == 0
+    config = json.loads((out / "config.json").read_text())
+    assert config["learner"] == "td3" and config["ddpg"]["hidden"] == [16, 16]
+    assert (out / POLICY_NAME).is_file()
+    assert main(["train", str(ROOT / "scenarios" / "ramp_up_10.toml"), "--learner", "sac",
+                 "--init-policy", str(out / POLICY_NAME), "--steps", "1"]) == 2
+    assert "starts from scratch" in capsys.readouterr().err
