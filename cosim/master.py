@@ -19,14 +19,20 @@ Gauss-Seidel order and is reported at construction, naming the variables in it.
 Stop requests
 -------------
 A component may ask to end the simulation (:class:`cosim.StopRequested`; an FMU does so
-through ``fmi2Terminated`` / ``terminateSimulation``). The run ends at the communication
-point ``t_k`` at which that component's step started: :attr:`Master.time` stays ``t_k``,
-the recorders keep their rows up to ``t_k`` and record nothing of the unfinished macro
-step, and :attr:`Master.stopped_by` holds ``(component, time, message)``.
-:meth:`Master.run` returns normally; :meth:`Master.step` raises the StopRequested. Further
-steps are refused until :meth:`Master.reset` or :meth:`Master.restore`. Components
+through ``fmi2Terminated`` / ``terminateSimulation``). Where the component completed the
+step that asked (an FMU's last successful time is the end of its step,
+``StopRequested.step_taken``), that macro step is finished as a normal one: the
+components after it in the order step too, :attr:`Master.time` becomes ``t_{k+1}``, the
+recorders record the row at ``t_{k+1}``, and the run ends there. Otherwise (the step
+stopped before its end) the run ends at the communication point ``t_k`` at which that
+component's step started: :attr:`Master.time` stays ``t_k``, the recorders keep their
+rows up to ``t_k`` and record nothing of the unfinished macro step, and components
 stepped earlier in that macro step (Gauss-Seidel order, or Jacobi) have gone on to
-``t_{k+1}`` internally; their values read afterwards are theirs at ``t_{k+1}``.
+``t_{k+1}`` internally; their values read afterwards are theirs at ``t_{k+1}``. Either
+way :attr:`Master.stopped_by` holds ``(component, time, message)`` with the time the run
+ended at. :meth:`Master.run` returns normally; :meth:`Master.step` raises the
+StopRequested. Further steps are refused until :meth:`Master.reset` or
+:meth:`Master.restore`.
 """
 
 from __future__ import annotations
@@ -428,7 +434,8 @@ class Master:
         ------
         StopRequested
             When a component asks to end the simulation; the master stays at the current
-            communication point and :attr:`stopped_by` says who, when and why.
+            communication point (or, where that component completed its step, ends this
+            step at the next one) and :attr:`stopped_by` says who, when and why.
         LifecycleError
             Before :meth:`initialize`, or after a stop request (until reset/restore).
         """
@@ -451,24 +458,52 @@ class Master:
         k = self._k
         h = self.step_size
         t = self.start_time + k * h
-        if self.algorithm == "jacobi":
-            for link in self._links:
-                link.buffer = link.get(link.src_refs)
-            for comp, rate, links in self._schedule:
-                if k % rate == 0:
-                    for link in links:
-                        link.put(link.dst_refs, link.buffer)
-                    comp.do_step(t, rate * h)
-        else:
-            for comp, rate, links in self._schedule:
-                if k % rate == 0:
-                    for link in links:
-                        link.put(link.dst_refs, link.get(link.src_refs))
-                    comp.do_step(t, rate * h)
+        try:
+            if self.algorithm == "jacobi":
+                for link in self._links:
+                    link.buffer = link.get(link.src_refs)
+                for comp, rate, links in self._schedule:
+                    if k % rate == 0:
+                        for link in links:
+                            link.put(link.dst_refs, link.buffer)
+                        comp.do_step(t, rate * h)
+            else:
+                for comp, rate, links in self._schedule:
+                    if k % rate == 0:
+                        for link in links:
+                            link.put(link.dst_refs, link.get(link.src_refs))
+                        comp.do_step(t, rate * h)
+        except StopRequested as stop:
+            if not stop.step_taken or stop.component not in self.order:
+                raise
+            self._finish_after_stop(stop, k, t)
         self._k = k + 1
         for rec in self._recorders:
             if self._k % rec.decimation == 0:
                 rec.sample(self.start_time + self._k * h)
+
+    def _finish_after_stop(self, stop: StopRequested, k: int, t: float) -> None:
+        """A component asked to stop in a step it completed: step the components after it
+        in the schedule as a normal macro step would, record the point ``t + h``, then
+        raise the StopRequested with the time ``t + h``."""
+        h = self.step_size
+        jacobi = self.algorithm == "jacobi"
+        for comp, rate, links in self._schedule[self.order.index(stop.component) + 1:]:
+            if k % rate == 0:
+                for link in links:
+                    link.put(link.dst_refs, link.buffer if jacobi else link.get(link.src_refs))
+                try:
+                    comp.do_step(t, rate * h)
+                except StopRequested as other:
+                    if not other.step_taken:
+                        raise            # this one did not reach t + h: the run ends at t
+        self._k = k + 1
+        end = self.start_time + self._k * h
+        for rec in self._recorders:
+            if self._k % rec.decimation == 0:
+                rec.sample(end)
+        raise StopRequested(stop.component, end, stop.message, True,
+                            stop.last_successful_time)
 
     def steps_until(self, until: float) -> int:
         """Number of base steps from now to the first communication point >= ``until``."""

@@ -21,8 +21,8 @@ from .callbacks import STATUS, LogSink, fmi2_callbacks, fmi3_callbacks
 #: FMI status codes the component acts on.
 DISCARD, ERROR, FATAL = 2, 3, 4
 
-#: ``fmi2StatusKind`` ``fmi2Terminated``.
-_FMI2_TERMINATED = 3
+#: ``fmi2StatusKind`` ``fmi2LastSuccessfulTime`` and ``fmi2Terminated``.
+_FMI2_LAST_SUCCESSFUL_TIME, _FMI2_TERMINATED = 2, 3
 
 Call = tuple[str, tuple[Any, ...]]
 """An FMI function's name and its arguments after the instance pointer."""
@@ -129,9 +129,10 @@ class FmiCalls:
         """Why the last step that returned ok did not complete, or None."""
         return None
 
-    def stop_request(self, status: int) -> str | None:
+    def stop_request(self, status: int) -> tuple[str, float | None] | None:
         """What the FMU said in asking to stop after a step that returned ``status``
-        (ok, warning or discard), or None when it did not ask."""
+        (ok, warning or discard) and its last successful time in s (None where it does
+        not report one), or None when it did not ask."""
         return None
 
     def free_instance(self) -> None:
@@ -209,8 +210,9 @@ class Fmi2Calls(FmiCalls):
 
         return step
 
-    def stop_request(self, status: int) -> str | None:
-        """FMI 2: a discard with ``fmi2GetBooleanStatus(fmi2Terminated)`` true."""
+    def stop_request(self, status: int) -> tuple[str, float | None] | None:
+        """FMI 2: a discard with ``fmi2GetBooleanStatus(fmi2Terminated)`` true; the last
+        successful time from ``fmi2GetRealStatus(fmi2LastSuccessfulTime)``."""
         if status != DISCARD:
             return None
         flag = ctypes.c_int(0)
@@ -223,7 +225,18 @@ class Fmi2Calls(FmiCalls):
         if get(self.slave.component, _FMI2_TERMINATED, ctypes.byref(flag)) != 0 \
                 or not flag.value:
             return None
-        return "fmi2DoStep returned fmi2Discard with fmi2Terminated true"
+        why = "fmi2DoStep returned fmi2Discard with fmi2Terminated true"
+        last = ctypes.c_double(0.0)
+        try:
+            get_real = self.slave.dll["fmi2GetRealStatus"]
+        except AttributeError:
+            return why, None
+        get_real.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.POINTER(ctypes.c_double)]
+        get_real.restype = ctypes.c_int
+        if get_real(self.slave.component, _FMI2_LAST_SUCCESSFUL_TIME,
+                    ctypes.byref(last)) > 1:         # ok or warning
+            return why, None
+        return f"{why} (last successful time {last.value:.6g} s)", last.value
 
     def free_instance(self) -> None:
         self.slave.fmi2FreeInstance(self.slave.component)
@@ -290,13 +303,14 @@ class Fmi3Calls(FmiCalls):
             return None
         return f"fmi3DoStep returned early at t = {last.value:.6g} s"
 
-    def stop_request(self, status: int) -> str | None:
-        """FMI 3: ``terminateSimulation`` true from ``fmi3DoStep`` (ok, warning, discard)."""
+    def stop_request(self, status: int) -> tuple[str, float | None] | None:
+        """FMI 3: ``terminateSimulation`` true from ``fmi3DoStep`` (ok, warning, discard),
+        with its ``lastSuccessfulTime``."""
         _, terminate, _, last = self._step_out
         if status > DISCARD or not terminate.value:
             return None
         return (f"fmi3DoStep set terminateSimulation (last successful time "
-                f"{last.value:.6g} s)")
+                f"{last.value:.6g} s)", last.value)
 
     def free_instance(self) -> None:
         self.slave.fmi3FreeInstance(self.slave.component)

@@ -86,8 +86,12 @@ class FmuComponent(Component):
         FMI 3 Float64/Float32 arrays by name. Each element is a Real variable of its own,
         ``y[1]``, ``y[2]``, ... or ``A[1,1]``, ``A[1,2]``, ... (1-based, row-major, as the
         FMI documentation writes them), that can be read, set, recorded and connected
-        alone. Sizes are fixed at instantiation (configuration mode is not offered); an
-        array sized by a tunable structural parameter is refused (FmuError).
+        alone. Sizes are fixed at instantiation, from the start values of the structural
+        parameters (fixed or tunable) that size them: configuration and reconfiguration
+        mode are not offered, so a structural parameter cannot be set.
+    structural_parameters : dict of str to tuple of str
+        FMI 3 structural parameters by name, each with the arrays it sizes; setting one
+        is refused (ConfigurationError).
     skipped_variables : list of str
         Variables this interface cannot carry (arrays of other types, Binary, Clock).
 
@@ -139,6 +143,7 @@ class FmuComponent(Component):
         self.skipped_variables: list[str] = found.skipped
         self.aliases: dict[str, str] = found.aliases
         self.arrays: dict[str, ArrayVariable] = found.arrays
+        self.structural_parameters: dict[str, tuple[str, ...]] = found.structural
         self._arrays = ArrayStore(found.arrays)
         self._fmi_type = found.fmi_types
         variables = self.model_description.variables
@@ -259,8 +264,13 @@ class FmuComponent(Component):
         StopRequested
             When the FMU asks to end the simulation (FMI 2: ``fmi2Discard`` with
             ``fmi2GetBooleanStatus(fmi2Terminated)`` true; FMI 3: ``terminateSimulation``
-            true). The step is not taken: the component stays at ``current_time``, in the
-            error state, readable, and ``terminate()`` calls fmi2Terminate / fmi3Terminate.
+            true). Where the FMU's last successful time (FMI 2:
+            ``fmi2GetRealStatus(fmi2LastSuccessfulTime)``; FMI 3: ``lastSuccessfulTime``)
+            is ``current_time + step_size`` (to within ``1e-12 * max(1, |t|)``), the step
+            is taken: the component goes on to that time and the StopRequested has
+            ``step_taken`` true and that time. Otherwise the step is not taken: the
+            component stays at ``current_time``. Either way it is then in the error
+            state, readable, and ``terminate()`` calls fmi2Terminate / fmi3Terminate.
         StepFailed
             When the FMU returns discard (without asking to stop), error or fatal,
             returns early, or leaves a Real output NaN or infinite; the component then
@@ -283,9 +293,9 @@ class FmuComponent(Component):
         final = not (self.can_get_and_set_state and len(self._res.states))
         status = self._step(current_time, step_size, final)
         if status <= DISCARD:
-            why = self._calls.stop_request(status)
-            if why is not None:
-                raise self._stop_requested(current_time, why, mark)
+            asked = self._calls.stop_request(status)
+            if asked is not None:
+                raise self._stop_requested(current_time, step_size, *asked, mark)
         if status > 1:
             what = self._what(self._calls.do_step_name, status, mark)
             raise self._step_failed(current_time, status, f"{what} (step {step_size:g} s)")
@@ -303,13 +313,20 @@ class FmuComponent(Component):
                                         f"{self._calls.do_step_name}")
         self.time = current_time + step_size
 
-    def _stop_requested(self, current_time: float, why: str, mark: int) -> StopRequested:
-        """Enter the error state (terminate() still ends the FMU); the StopRequested."""
+    def _stop_requested(self, current_time: float, step_size: float, why: str,
+                        last: float | None, mark: int) -> StopRequested:
+        """Enter the error state (terminate() still ends the FMU); the StopRequested,
+        with the step taken where the FMU's last successful time is the step's end."""
         self._failure = DISCARD
         self._lifecycle = State.ERROR
+        end = current_time + step_size
+        taken = last is not None and abs(last - end) <= 1e-12 * max(1.0, abs(end))
+        if taken:
+            self.time = end
         said = self._sink.since(mark, least=0)      # the reason may be logged as ok
-        return StopRequested(self.instance_name, current_time,
-                             f"{self.path.name}: {why}" + (f": {said}" if said else ""))
+        return StopRequested(self.instance_name, end if taken else current_time,
+                             f"{self.path.name}: {why}" + (f": {said}" if said else ""),
+                             taken, last)
 
     def _step_failed(self, current_time: float, status: int, cause: str) -> StepFailed:
         """Enter the error state; the StepFailed naming the FMU file and the call."""
@@ -633,6 +650,15 @@ class FmuComponent(Component):
             self._pending[key] = converted
 
     def _refuse_set_var(self, var: Variable) -> None:
+        sized = self.structural_parameters.get(var.name)
+        if sized is not None:
+            what = (f"it sizes {', '.join(repr(a) for a in sized)}, and array sizes are "
+                    f"fixed at instantiation (from its start value {var.start!r})"
+                    if sized else "FMI sets those in configuration mode only, which "
+                    "FmuComponent does not offer")
+            raise ConfigurationError(
+                f"{self.instance_name}: {var.name!r} is a structural parameter "
+                f"({var.variability.value}) and cannot be set: {what}")
         if var.causality is Causality.PARAMETER:
             raise LifecycleError(
                 f"{self.instance_name}: parameter {var.name!r} ({var.variability.value}) can "

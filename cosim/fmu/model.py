@@ -111,8 +111,10 @@ class ArrayVariable:
     fmi_type : str
         ``"Float64"`` or ``"Float32"``.
     shape : tuple of int
-        Its size, fixed at instantiation (a ``start`` or a fixed structural parameter's
-        start: configuration mode is not offered, so it cannot change).
+        Its size, fixed at instantiation: a dimension's ``start``, or the start value of
+        the structural parameter (fixed or tunable) a dimension names. Configuration and
+        reconfiguration mode are not offered, so a structural parameter is never set
+        and the size cannot change.
     elements : tuple of str
         The element names, row-major.
     refs : tuple of int
@@ -142,17 +144,20 @@ def element_names(name: str, shape: tuple[int, ...]) -> tuple[str, ...]:
 
 
 def _array_shape(v: Any) -> tuple[int, ...]:
-    """The size of the array ``v``; ConfigurationError when it could change later."""
+    """The size of the array ``v`` at instantiation: dimension starts and the start
+    values of the structural parameters (fixed or tunable) or constants its dimensions
+    name. ConfigurationError when a dimension names anything else."""
     for dim in v.dimensions:
         if dim.valueReference is None:
             continue
         sp = dim.variable
-        if sp is None or (sp.variability or "fixed") not in ("fixed", "constant"):
-            what = f"{sp.name!r} ({sp.variability})" if sp is not None \
-                else f"value reference {dim.valueReference}"
+        if sp is None or not (sp.causality == "structuralParameter"
+                              or sp.variability == "constant"):
+            what = (f"{sp.name!r} ({sp.causality}, {sp.variability})" if sp is not None
+                    else f"value reference {dim.valueReference}")
             raise ConfigurationError(
-                f"array {v.name!r}: its size is given by {what}, which may change after "
-                "configuration mode; arrays of changing size are not supported")
+                f"array {v.name!r}: its size is given by {what}, which is neither a "
+                "structural parameter nor a constant; FMI 3 sizes arrays by those only")
     return tuple(int(n) for n in v.shape)
 
 
@@ -184,6 +189,9 @@ class FmuVariables:
         Variables we cannot carry (arrays other than Float64/Float32, Binary, Clock).
     arrays : dict of str to ArrayVariable
         The FMI 3 Float64/Float32 arrays, by name; their elements are variables.
+    structural : dict of str to tuple of str
+        The FMI 3 structural parameters by name, each with the arrays it sizes (any
+        array, also those skipped); they keep their start values.
     """
 
     model_description: FmuModelDescription
@@ -191,6 +199,7 @@ class FmuVariables:
     aliases: dict[str, str]
     skipped: list[str]
     arrays: dict[str, ArrayVariable] = field(default_factory=dict)
+    structural: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
 
 def read_fmi_version(path: Path, label: str) -> str:
@@ -258,9 +267,15 @@ def describe(md: Any) -> FmuVariables:
     skipped: set[str] = set()
     arrays: dict[str, ArrayVariable] = {}
     next_ref = 1 + max((int(v.valueReference) for v in md.modelVariables), default=-1)
+    sizes: dict[str, list[str]] = {v.name: [] for v in md.modelVariables
+                                   if v.causality == "structuralParameter"}
     for v in md.modelVariables:
         if not (v.dimensions or getattr(v, "shape", None)):
             continue
+        for dim in v.dimensions:
+            sp = getattr(dim, "variable", None)
+            if sp is not None and sp.name in sizes and v.name not in sizes[sp.name]:
+                sizes[sp.name].append(v.name)
         if v.type in ARRAY_TYPES and getattr(v, "alias", None) is None:
             shape = _array_shape(v)
             names = element_names(v.name, shape)
@@ -322,7 +337,8 @@ def describe(md: Any) -> FmuVariables:
     feedthrough = _feedthrough(md, variables, aliases, expand)
     model = FmuModelDescription(md.modelName, variables, feedthrough, md.description or "",
                                 records)
-    return FmuVariables(model, fmi_types, aliases, skipped_list, arrays)
+    structural = {name: tuple(found) for name, found in sizes.items()}
+    return FmuVariables(model, fmi_types, aliases, skipped_list, arrays, structural)
 
 
 def _kinds(v: Any, cosim_type: str) -> tuple[str, str]:

@@ -143,6 +143,11 @@ def set_parameters(scenario: Scenario, spec: ComponentSpec, comp: Component) -> 
             scenario._fail(key, f"{spec.name} has no variable {var!r}; expected one of its "
                            f"parameters: {preview(md.names(Causality.PARAMETER))}")
         causality = md.variable(var).causality
+        if var in getattr(comp, "structural_parameters", {}):
+            try:
+                comp.set(var, value)        # always refused, with the reason
+            except ConfigurationError as exc:
+                scenario._fail(key, str(exc))
         if causality is not Causality.PARAMETER:
             hint = " (set inputs under [inputs])" if causality is Causality.INPUT else ""
             scenario._fail(key, f"{spec.name}.{var} is {article(causality.value)}, expected a "

@@ -236,8 +236,8 @@ def test_fmi3_array_elements_connect_and_record(array_fmu, own_tmp):
     master.terminate()
 
 
-def test_fmi3_array_sized_by_a_tunable_structural_parameter_is_refused(built, tmp_path,
-                                                                         own_tmp):
+def test_fmi3_array_sized_by_a_tunable_structural_parameter_has_its_start_size(
+        built, tmp_path, own_tmp):
     variables = tuple(fmu_build.Var(**{**v.__dict__, "variability": "tunable"})
                       if v.name == "n" else v for v in fmu_build.ARRAY_VARIABLES)
     p = fmu_build.build_first_order(
@@ -245,12 +245,22 @@ def test_fmi3_array_sized_by_a_tunable_structural_parameter_is_refused(built, tm
         variables=fmu_build.FIRST_ORDER_VARIABLES + variables,
         dependencies={**fmu_build.FIRST_ORDER_OUTPUT_DEPENDENCIES,
                       **fmu_build.ARRAY_OUTPUT_DEPENDENCIES})
-    with pytest.raises(FmuError) as info:
-        FmuComponent(p)
-    message = str(info.value)
-    assert "\n" not in message
-    assert "array 'u_vec'" in message and "'n' (tunable)" in message
-    assert "after configuration mode" in message
+    fmu = FmuComponent(p)
+    assert fmu.arrays["u_vec"].shape == fmu.arrays["y_vec"].shape == (2,)
+    assert fmu.structural_parameters == {"n": ("u_vec", "y_vec")}
+    for _ in range(2):                       # before initialization and in step mode
+        with pytest.raises(ConfigurationError) as info:
+            fmu.set("n", 3)
+        message = str(info.value)
+        assert "\n" not in message
+        assert "'n' is a structural parameter (tunable)" in message
+        assert "sizes 'u_vec', 'y_vec'" in message and "fixed at instantiation" in message
+        if fmu.lifecycle.value == "instantiated":
+            started(fmu)
+    fmu.set("u_vec[1]", 1.0)
+    fmu.do_step(0.0, 0.1)
+    assert fmu.get("n") == 2
+    fmu.terminate()
     assert list(own_tmp.iterdir()) == []
 
 
@@ -521,6 +531,8 @@ def test_fmu_asking_to_stop_raises_stop_requested(path, own_tmp):
     assert "stop_time = 0.3 s reached" in stop.message     # what the FMU logged
     assert pickle.loads(pickle.dumps(stop)).message == stop.message
     assert fmu.time == pytest.approx(0.3)                   # the step was not taken
+    assert not stop.step_taken                              # it reports t = 0.3 s as its
+    assert stop.last_successful_time == pytest.approx(0.3)  # last successful time
     assert fmu.lifecycle.value == "error"
     assert fmu.get("steps") == 3
     assert fmu.get("y") == pytest.approx(lag(0.0, 1.0, 1.0, 0.3), rel=1e-13)

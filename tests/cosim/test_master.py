@@ -1,8 +1,10 @@
+import math
+
 import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from cosim import AlgebraicLoopError, ConfigurationError, LifecycleError, Master
+from cosim import AlgebraicLoopError, ConfigurationError, LifecycleError, Master, StopRequested
 from cosim.master import matching_connections
 from tests.cosim.components import FirstOrder, Gain, Sink
 
@@ -183,3 +185,75 @@ def test_recorder_decimation_csv_and_npz(tmp_path):
     assert float(lines[-1].split(",")[1]) == rec["A.y"][-1]
     with pytest.raises(ConfigurationError, match="matches no variable"):
         m.add_recorder(["Z.*"])
+
+
+class CompletesThenStops(FirstOrder):
+    """A FirstOrder that asks to stop in the step ending at ``stop_at``, which it completes
+    (``taken``) or, not ``taken``, leaves untaken."""
+
+    def __init__(self, stop_at: float, taken: bool = True, **kw) -> None:
+        super().__init__(**kw)
+        self.stop_at = stop_at
+        self.taken = taken
+
+    def do_step(self, current_time: float, step_size: float) -> None:
+        end = current_time + step_size
+        if end < self.stop_at - 1e-9:
+            super().do_step(current_time, step_size)
+            return
+        if self.taken:
+            super().do_step(current_time, step_size)
+        raise StopRequested(self.instance_name, end if self.taken else current_time,
+                            "stop_at reached", self.taken,
+                            end if self.taken else current_time)
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_a_stop_in_a_completed_step_finishes_that_macro_step(algorithm):
+    h = 0.1
+    master = Master({"A": CompletesThenStops(0.3, a=1.0, b=1.0, x0=1.0), "G": Gain(2.0)},
+                    [("A.y", "G.u")], step_size=h, algorithm=algorithm)
+    assert master.order == ["A", "G"]
+    rec = master.add_recorder(["A.y", "G.y"])
+    master.initialize()
+    master.run(1.0)
+    assert master.step_index == 3 and master.time == pytest.approx(0.3)
+    name, t, message = master.stopped_by
+    assert (name, t, message) == ("A", master.time, "stop_at reached")
+    data = rec.arrays()
+    np.testing.assert_allclose(data["time"], [0.0, 0.1, 0.2, 0.3], atol=1e-12)
+    assert data["A.y"][-1] == master.get("A.y") == pytest.approx(math.exp(-0.3))
+    # G stepped too in the last macro step, on A.y at t = 0.3 (Gauss-Seidel) or 0.2 (Jacobi)
+    assert master.components["G"].time == pytest.approx(0.3)
+    fed = data["A.y"][-1] if algorithm == "gauss-seidel" else data["A.y"][-2]
+    assert data["G.y"][-1] == 2.0 * fed
+    with pytest.raises(LifecycleError, match="A asked to stop the simulation at t = 0.3"):
+        master.step()
+
+
+def test_step_raises_the_completed_stop_with_the_end_of_the_step():
+    master = Master({"A": CompletesThenStops(0.2)}, step_size=0.1)
+    master.initialize()
+    master.step()
+    with pytest.raises(StopRequested) as info:
+        master.step()
+    assert info.value.step_taken and info.value.time == master.time == pytest.approx(0.2)
+    assert master.step_index == 2
+
+
+def test_a_stop_before_the_end_of_a_step_keeps_the_master_at_its_start():
+    master = Master({"A": CompletesThenStops(0.3, taken=False)}, step_size=0.1)
+    rec = master.add_recorder(["A.y"])
+    master.initialize()
+    master.run(1.0)
+    assert master.step_index == 2 and master.stopped_by[1] == pytest.approx(0.2)
+    assert len(rec.arrays()["time"]) == 3
+
+
+def test_an_untaken_stop_after_a_completed_one_ends_the_run_at_the_step_start():
+    master = Master({"A": CompletesThenStops(0.2), "B": CompletesThenStops(0.2, taken=False)},
+                    step_size=0.1)
+    master.initialize()
+    master.run(1.0)
+    assert master.step_index == 1
+    assert master.stopped_by[:2] == ("B", pytest.approx(0.1))

@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from cosim import Master
+from cosim import ConfigurationError, Master
 from cosim.fmu import FmuComponent, FmuError
 from tests.cosim.fmu_build import c_compiler
 
@@ -47,9 +47,6 @@ MODELS: dict[int, tuple[str, ...]] = {
 UNSUPPORTED: dict[tuple[str, int], str] = {
     ("Clocks", 3): ("FMU 'Clocks.fmu' offers no co-simulation interface (only scheduled "
                     "execution); FmuComponent needs an FMI co-simulation FMU"),
-    ("StateSpace", 3): ("FMU 'StateSpace.fmu': array 'A': its size is given by 'n' "
-                        "(tunable), which may change after configuration mode; arrays of "
-                        "changing size are not supported"),
 }
 
 #: Experiments other than the model's DefaultExperiment: (start, stop, step) in s.
@@ -160,6 +157,8 @@ def compare(path: Path, version: int) -> Comparison:
         outputs = [n for n in md.names() if md.variable(n).causality == "output"]
         result.outputs = [n for n in outputs if md.variable(n).type != "String"]
         result.not_compared = [n for n in outputs if md.variable(n).type == "String"]
+        fmi_names = {e: (a.name, i) for a in fmu.arrays.values()
+                     for i, e in enumerate(a.elements)}
         master = Master({result.model: fmu}, step_size=step)
         rec = master.add_recorder([f"{result.model}.{n}" for n in result.outputs])
         master.initialize(start, stop)
@@ -170,17 +169,34 @@ def compare(path: Path, version: int) -> Comparison:
         ours = rec.arrays()
     finally:
         fmu.terminate()
-    theirs = fmpy.simulate_fmu(str(path), fmi_type="CoSimulation", start_time=start,
-                               stop_time=stop, step_size=step, output_interval=step,
-                               output=result.outputs, validate=False)
+    asked = list(dict.fromkeys(fmi_names.get(n, (n, None))[0] for n in result.outputs))
+    result_fmpy = fmpy.simulate_fmu(str(path), fmi_type="CoSimulation", start_time=start,
+                                    stop_time=stop, step_size=step, output_interval=step,
+                                    output=asked, validate=False)
+    theirs = fmpy_columns(result_fmpy, result.outputs, fmi_names)
     result.fmpy_end = float(theirs["time"][-1])
     result.final = {n: ours[f"{result.model}.{n}"][-1].item() for n in result.outputs}
     _compare_columns(result, ours, theirs)
     return result
 
 
+def fmpy_columns(theirs: np.ndarray, outputs: list[str],
+                 fmi_names: dict[str, tuple[str, int]]) -> dict[str, np.ndarray]:
+    """fmpy's result by our names: an array output (one field of shape ``(n, ...)``)
+    gives a column per element, ``y[1]``, ``A[1,2]``, ... (row-major, as ours)."""
+    out = {"time": np.asarray(theirs["time"])}
+    for name in outputs:
+        if name in fmi_names:
+            array, i = fmi_names[name]
+            values = np.asarray(theirs[array])
+            out[name] = values.reshape(len(values), -1)[:, i]
+        else:
+            out[name] = np.asarray(theirs[name])
+    return out
+
+
 def _compare_columns(result: Comparison, ours: dict[str, np.ndarray],
-                     theirs: np.ndarray) -> None:
+                     theirs: dict[str, np.ndarray]) -> None:
     """Compare at the communication points both have (the first min(n_ours, n_fmpy))."""
     result.ours_points, result.fmpy_points = len(ours["time"]), len(theirs["time"])
     n = min(result.ours_points, result.fmpy_points)
@@ -278,23 +294,51 @@ def test_self_stopping_fmu_ends_the_run_cleanly_with_its_reason(comparisons, mod
     assert flag in message and f"{model}.fmu" in message
 
 
-STOP_TIME_REASON = (
-    "Stair sets terminateSimulation in the step [8.8, 9] s, which it completes (counter "
-    "= 10 at t = 9 s; FMI 2: fmi2Discard, fmi2Terminated true, fmi2LastSuccessfulTime "
-    "9 s; FMI 3: fmi3DoStep fmi3OK, terminateSimulation true, lastSuccessfulTime 9 s). "
-    "fmpy records that point and stops at t = 9 s; our FmuComponent treats the step as "
-    "not taken, so master.time and stopped_by say t = 8.8 s, the recorder has no row "
-    "for t = 9 s, yet get('counter') reads 10 afterwards")
-
-
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=STOP_TIME_REASON)
 @pytest.mark.parametrize(("model", "version"), SELF_STOPPING_CASES)
 def test_self_stopping_fmu_stops_where_fmpy_stops(comparisons, model, version):
+    """Stair asks to stop in the step [8.8, 9] s and completes it (FMI 2: fmi2Discard,
+    fmi2Terminated true, fmi2LastSuccessfulTime 9 s; FMI 3: terminateSimulation,
+    lastSuccessfulTime 9 s): the step counts as taken, the run ends at 9 s with that
+    row recorded, as fmpy's."""
     result = comparisons[model, version]
     assert result.stopped_by is not None
-    assert result.stopped_by[1] == result.ours_end == result.fmpy_end
-    assert result.ours_points == result.fmpy_points
+    assert result.stopped_by[1] == result.ours_end == result.fmpy_end == 9.0
+    assert result.ours_points == result.fmpy_points == result.steps + 1 == 46
     assert result.bit_equal
+    assert result.final == {"counter": 10}
+
+
+def test_state_space_compares_every_output_element(comparisons):
+    """StateSpace (FMI 3): y[1]..y[3], sized by the tunable structural parameter r, each
+    equal to fmpy's at every communication point."""
+    result = comparisons["StateSpace", 3]
+    assert result.error is None, result.error
+    assert result.outputs == ["y[1]", "y[2]", "y[3]"]
+    assert result.values == 3 * result.fmpy_points == 3 * 1001
+    assert result.bit_equal and result.mismatch is None and result.max_abs_diff == 0.0
+
+
+def test_state_space_sizes_are_fixed_at_instantiation(reference_fmus):
+    fmu = FmuComponent(reference_fmus[3] / "StateSpace.fmu")
+    try:
+        assert fmu.structural_parameters["n"] == ("A", "B", "C", "x0", "x", "der(x)")
+        assert fmu.arrays["A"].shape == (3, 3) and fmu.arrays["y"].shape == (3,)
+        for when in ("instantiated", "step mode"):
+            with pytest.raises(ConfigurationError) as info:
+                fmu.set("n", 2)
+            message = str(info.value)
+            assert "\n" not in message and "'n' is a structural parameter" in message
+            assert "fixed at instantiation" in message, when
+            if when == "instantiated":
+                fmu.setup_experiment(0.0, 1.0)
+                fmu.enter_initialization_mode()
+                fmu.exit_initialization_mode()
+        with pytest.raises(ConfigurationError, match="'m' is a structural parameter"):
+            fmu.set_integer([fmu.value_reference("m")], [2])
+        fmu.do_step(0.0, 0.01)
+        assert fmu.get("n") == 3
+    finally:
+        fmu.terminate()
 
 
 @pytest.mark.parametrize(("model", "version"), [pytest.param(m, v, id=f"{m}-fmi{v}")
