@@ -40,6 +40,7 @@ from hypothesis import HealthCheck, Phase, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 from tests.cosim.fmu_build import c_compiler  # noqa: E402
+from tests.reliability import test_fmu_faults as faults  # noqa: E402
 from tests.reliability import test_fuzz_fmus as fmus  # noqa: E402
 from tests.reliability import test_fuzz_policies as policies  # noqa: E402
 from tests.reliability import test_fuzz_scenarios as scenarios  # noqa: E402
@@ -65,11 +66,14 @@ FAMILIES = (
            16),
     Family("FMU files (cosim.FmuComponent)", lambda: fmus.fmu_cases("component"), "fmu", 120),
     Family("FMU files (laelaps info)", lambda: fmus.fmu_cases("cli"), "fmu", 60),
+    Family("FMU faults mid-run (cosim.Master)", lambda: faults.fault_cases("library"),
+           "fault", 160),
+    Family("FMU faults mid-run (laelaps run)", lambda: faults.fault_cases("cli"), "fault", 80),
 )
 
 RUNNERS: dict[str, Callable[[Any, Path], Any]] = {
     "scenario": scenarios.run_scenario_case, "policy": policies.run_policy_case,
-    "fmu": fmus.run_fmu_case,
+    "fmu": fmus.run_fmu_case, "fault": faults.run_fault_case,
 }
 
 
@@ -124,6 +128,9 @@ def _warm(runner: str) -> None:
     elif runner == "fmu":
         fmus.base_fmu(2)
         fmus.base_fmu(3)
+    elif runner == "fault":
+        faults.faulty_fmu(2)
+        faults.faulty_fmu(3)
 
 
 def run_family(family: Family, count: int, workers: int, limit: int,
@@ -170,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
         for family in FAMILIES:
             if args.only and args.only not in family.name:
                 continue
-            if family.runner == "fmu" and c_compiler() is None:
+            if family.runner in ("fmu", "fault") and c_compiler() is None:
                 print(f"skipped {family.name}: {fmus.NO_COMPILER}")
                 continue
             count = max(1, round(family.count * args.scale))
@@ -190,6 +197,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"\n{r['family']}: most frequent one-line errors")
         for text, n in r["top_errors"].most_common(5):
             print(f"  {n:4d}  {text}")
+        for kind, n in Counter(d.split("] ", 1)[0][1:] for _, d in r["others"]).items():
+            print(f"  {n:4d}  other outcomes of kind: {kind}")
         for case, detail in r["others"][:10]:
             print(f"  OTHER  {detail}\n         case: {case!r}")
     return 1 if any(r["other"] for r in rows) else 0

@@ -303,8 +303,14 @@ class FmuComponent(Component):
         if why is not None:
             raise self._step_failed(current_time, DISCARD, why)
         if self.check_outputs and self._outputs is not None:
-            values = self._read_block(self._outputs)
-            if values.dot(self._zeros) != 0.0:      # NaN unless every value is finite
+            try:
+                values = self._read_block(self._outputs)
+            except FmuError as exc:     # the outputs of the step cannot be read: it failed
+                raise self._step_failed(current_time, ERROR, f"after "
+                                        f"{self._calls.do_step_name}: {exc}") from None
+            with np.errstate(invalid="ignore"):     # inf * 0 is NaN, as it should be here
+                finite = values.dot(self._zeros) == 0.0   # NaN unless every value is finite
+            if not finite:
                 bad = [self.model_description.by_reference(r).name
                        for r, x in zip(self._real_outputs, values, strict=True)
                        if not math.isfinite(x)]

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Any
 
+from ..errors import CosimError
 from ..variables import Causality
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -54,7 +55,8 @@ def resolved(scenario: Scenario, master: Master | None = None) -> dict[str, Any]
 
 
 def _components(scenario: Scenario, master: Master | None) -> dict[str, Any]:
-    """The ``[components.<name>]`` tables, with every finite Real parameter of ``master``."""
+    """The ``[components.<name>]`` tables, with every finite Real parameter of ``master``
+    (of an FMU that failed fatally, which can no longer be read: the file's own)."""
     comps: dict[str, Any] = {}
     for spec in scenario.components.values():
         entry: dict[str, Any] = (
@@ -67,7 +69,10 @@ def _components(scenario: Scenario, master: Master | None) -> dict[str, Any]:
             comp = master.components[spec.name]
             for v in comp.model_description.variables:
                 if v.causality is Causality.PARAMETER and v.type == "Real":
-                    value = comp.get(v.name)
+                    try:
+                        value = comp.get(v.name)
+                    except CosimError:   # a failed FMU (fatal) reads nothing: the file's own
+                        break
                     if math.isfinite(value):
                         params[v.name] = value
         entry["parameters"] = params

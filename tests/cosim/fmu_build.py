@@ -357,3 +357,47 @@ def fmi1_fmu(path: Path) -> Path:
         "</fmiModelDescription>\n"
     )
     return write_fmu(path, {"modelDescription.xml": xml})
+
+
+#: The fault parameters of the faulty first-order lag (``fmu_sources/faulty_first_order.c``).
+FAULT_VARIABLES: tuple[Var, ...] = (
+    Var("fault", 30, "Integer", "parameter", "fixed", "0", None,
+        "fault injected: 0 none, 1 discard, 2 error, 3 fatal, 4 nan, 5 inf, 6 stop, "
+        "7 warning, 8 getreal"),
+    Var("fault_step", 31, "Integer", "parameter", "fixed", "0", None,
+        "index of the step (0-based) at which the fault happens"),
+)
+#: ``fault`` codes of the faulty first-order lag, by name.
+FAULTS: dict[str, int] = {"none": 0, "discard": 1, "error": 2, "fatal": 3, "nan": 4, "inf": 5,
+                          "stop": 6, "warning": 7, "getreal": 8}
+
+
+def build_faulty_first_order(directory: Path, fmi_version: int = 2,
+                             model_identifier: str | None = None) -> Path:
+    """Build the faulty first-order lag (FMI 2.0 or 3.0) into ``directory``; its path.
+
+    The C FMU of :func:`build_first_order` with two more Integer parameters, ``fault``
+    (a code of :data:`FAULTS`) and ``fault_step`` (the 0-based index of the step that goes
+    wrong); see ``fmu_sources/faulty_first_order.c``. Default identifier
+    ``Faulty<fmi_version>``.
+    """
+    if fmi_version not in (2, 3):
+        raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
+    cc = c_compiler()
+    if cc is None:
+        raise RuntimeError("no C compiler found (set $CC, or install cc/gcc)")
+    directory = Path(directory)
+    model_identifier = model_identifier or f"Faulty{fmi_version}"
+    source = SOURCES / "faulty_first_order.c"
+    build = directory / "build"
+    build.mkdir(parents=True, exist_ok=True)
+    library = build / f"{model_identifier}{fmpy.sharedLibraryExtension}"
+    command = [cc, "-std=c11", "-shared", "-fPIC", "-O2", "-Wall",
+               f"-DFAULTY_FMI={fmi_version}", f"-I{fmi_include_dir()}", f"-I{SOURCES}",
+               str(source), "-o", str(library), "-lm"]
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"compiling {source.name} failed:\n{done.stderr}")
+    return build_first_order(directory, fmi_version, model_identifier,
+                             library=library.read_bytes(),
+                             variables=FIRST_ORDER_VARIABLES + FAULT_VARIABLES)
