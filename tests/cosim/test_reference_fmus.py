@@ -219,9 +219,9 @@ def _compare_columns(result: Comparison, ours: dict[str, np.ndarray],
 
 
 # ---------------------------------------------------------------------- tests
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def reference_fmus(tmp_path_factory) -> dict[int, Path]:
-    """The Reference FMUs of FMI 2 and FMI 3, built once per session."""
+    """The Reference FMUs of FMI 2 and FMI 3, built once per test module."""
     source = os.environ.get(SOURCE_ENV)
     if (why := missing_tools(source)) is not None:
         pytest.skip(why)
@@ -246,7 +246,7 @@ class _Comparisons(dict):
         return found
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def comparisons(reference_fmus) -> _Comparisons:
     """Each supported model compared once (several tests read the same run)."""
     return _Comparisons(reference_fmus)
