@@ -57,7 +57,7 @@ def train_command(args: argparse.Namespace) -> int:
         if not (source.is_file() or (source / CHECKPOINT_NAME).is_file()):
             raise CliError(f"--init-checkpoint: no checkpoint file or run folder with one at "
                            f"{source}")
-    recipe = recipe_of(path)
+    recipe = Recipe() if args.no_recipe else recipe_of(path)
     given_settings = {**recipe.settings, **settings_of(args)}
     overlays = _overlays(args, recipe, path)
     training = overlays + (({"task": recipe.task},) if recipe.task else ())
@@ -100,7 +100,7 @@ def train_command(args: argparse.Namespace) -> int:
                      parallel_eval=not args.serial and bool(own("parallel_eval")),
                      init_policy=args.init_policy, init_checkpoint=args.init_checkpoint,
                      ddpg=ddpg_config)
-    if scenario.train:
+    if scenario.train and not args.no_recipe:
         print(f"recipe of {path}: {describe_recipe(recipe, config, select)}")
     learner = args.learner or run_own.get("learner") or recipe.learner
     if learner != "ddpg" and (args.init_policy or args.init_checkpoint):

@@ -50,6 +50,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--keep-actors", action="store_true",
                         help="also keep the actor of every evaluation (actor_step_NNNNNN.pt; "
                              "with --resume: the run's own unless given)")
+    parser.add_argument("--no-recipe", action="store_true",
+                        help="ignore the file's [train] table: the paper's DDPG settings on the "
+                             "file's own task and plant, no choice of a policy")
     parser.add_argument("--learner", choices=("ddpg", "td3", "sac"), default=None,
                         help="ddpg (ours, the paper's), or Stable-Baselines3's td3 or sac on the "
                              "same settings where they have them (default: the [train] "

@@ -104,3 +104,14 @@ def test_another_learner_trains_on_the_recipe_and_its_choice_works_alike(tmp_pat
     assert main(["train", str(ROOT / "scenarios" / "ramp_up_10.toml"), "--learner", "sac",
                  "--init-policy", str(out / POLICY_NAME), "--steps", "1"]) == 2
     assert "starts from scratch" in capsys.readouterr().err
+
+
+def test_no_recipe_trains_on_the_files_own_task_with_the_papers_settings(tmp_path, capsys):
+    out = tmp_path / "plain"
+    assert main(["train", str(ROOT / "scenarios" / "ramp_up_10.toml"), "--no-recipe",
+                 "--plant", "minimal", "--steps", "2", "--eval-interval", "1", "--time-limit",
+                 "1", "--serial", "--out", str(out)]) == 0
+    assert "recipe of" not in capsys.readouterr().out
+    config = json.loads((out / "config.json").read_text())
+    assert not config["keep_actors"] and not (out / POLICY_NAME).exists()
+    assert config["ddpg"]["tau"] == 0.001
