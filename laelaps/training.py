@@ -101,7 +101,8 @@ def train_command(args: argparse.Namespace) -> int:
                      init_policy=args.init_policy, init_checkpoint=args.init_checkpoint,
                      ddpg=ddpg_config)
     if scenario.train and not args.no_recipe:
-        print(f"recipe of {path}: {describe_recipe(recipe, config, select)}")
+        plant = args.plant or recipe.plant or "the file's own"
+        print(f"recipe of {path}: {describe_recipe(recipe, config, select, plant)}")
     learner = args.learner or run_own.get("learner") or recipe.learner
     if learner != "ddpg" and (args.init_policy or args.init_checkpoint):
         raise CliError(f"--init-policy and --init-checkpoint start our DDPG's networks; "
@@ -150,10 +151,9 @@ def _overlays(args: argparse.Namespace, recipe: Recipe, path: Path) -> tuple[Any
     return tuple(out)
 
 
-def describe_recipe(recipe: Recipe, config: Any, select: Selection | None) -> str:
+def describe_recipe(recipe: Recipe, config: Any, select: Selection | None, plant: str) -> str:
     """One line: what the run does (plant, steps, training-only task changes, DDPG
     settings that are not the paper's, the selection)."""
-    plant = recipe.plant or "the file's own"
     words = [f"plant {plant}", f"{config.total_steps} steps"]
     words += [f"{k} = {v}" for k, v in recipe.settings.items()]
     words += [f"task {k} = {v}" for k, v in recipe.task.items()]
