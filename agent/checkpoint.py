@@ -39,6 +39,8 @@ from .ddpg import Actor
 
 #: File name of a run folder's training checkpoint.
 CHECKPOINT_NAME = "checkpoint.pt"
+SB3_CHECKPOINT_NAME = "sb3_checkpoint.json"
+"""The checkpoint record of a Stable-Baselines3 run (:mod:`agent.sb3_learner`)."""
 CHECKPOINT_MAGIC = b"LAELAPS-DDPG-CHECKPOINT\n"
 CHECKPOINT_VERSION = 1
 POLICY_FORMAT = "laelaps-ddpg-policy"

@@ -61,7 +61,13 @@ import torch
 from cosim.errors import ConfigurationError
 from cosim.files import write_atomic
 
-from .checkpoint import CHECKPOINT_NAME, CheckpointError, export_policy, load_policy
+from .checkpoint import (
+    CHECKPOINT_NAME,
+    SB3_CHECKPOINT_NAME,
+    CheckpointError,
+    export_policy,
+    load_policy,
+)
 from .config import TrainConfig
 from .ddpg import Actor
 from .logging import RunLogger
@@ -80,7 +86,6 @@ from .train import (
 #: The learners :func:`train_sb3` trains.
 ALGORITHMS = ("td3", "sac")
 #: The manifest of an SB3 run's checkpoint (the loop's state and its two files).
-SB3_CHECKPOINT_NAME = "sb3_checkpoint.json"
 SB3_MODEL_NAME = "sb3_model_{step:06d}.zip"
 SB3_BUFFER_NAME = "sb3_replay_buffer_{step:06d}.pkl"
 SB3_KIND = "sb3-training"

@@ -47,9 +47,7 @@ TIMES_NAME = "replicate-times.json"
 
 def _train_one(scenario: Path, seed: int, run: Path, extra: list[str]) -> dict[str, Any]:
     """Run (or resume) the recipe of ``scenario`` with ``seed`` into ``run``."""
-    from agent.checkpoint import CHECKPOINT_NAME
-
-    from .training import SB3_CHECKPOINT_NAME
+    from agent.checkpoint import CHECKPOINT_NAME, SB3_CHECKPOINT_NAME
 
     if (run / POLICY_NAME).is_file():
         return {"run": str(run), "status": "done before"}

@@ -182,10 +182,6 @@ def choose_policy(run: Path, scenario: Path, env_fn: Any, select: Selection) -> 
     return target
 
 
-SB3_CHECKPOINT_NAME = "sb3_checkpoint.json"
-"""A Stable-Baselines3 run's checkpoint record (:data:`agent.sb3_learner.SB3_CHECKPOINT_NAME`;
-named here so that reading a run folder needs no SB3)."""
-
 SETTINGS_NAME = "settings.json"
 """The run folder's record of the ``--set`` settings it was trained with."""
 
@@ -195,7 +191,7 @@ def _check_run_settings(out: Path, settings: dict[str, Any], resume: bool) -> No
 
     A run folder without the file was trained before ``--set`` existed, without any.
     """
-    from agent.checkpoint import CHECKPOINT_NAME
+    from agent.checkpoint import CHECKPOINT_NAME, SB3_CHECKPOINT_NAME
 
     record = out / SETTINGS_NAME
     trained = (out / CHECKPOINT_NAME).is_file() or (out / SB3_CHECKPOINT_NAME).is_file()
