@@ -183,7 +183,7 @@ class FmuComponent(Component):
         self._fn = calls.functions
         self._step = calls.stepper()
         self._outputs = self._real_block(self._real_outputs) if self._real_outputs else None
-        self._zeros = np.zeros(len(self._real_outputs))
+        self._ones = np.ones(len(self._real_outputs))
 
     # ------------------------------------------------------------------ errors
     def _what(self, call: str, status: int | None, mark: int) -> str:
@@ -308,15 +308,16 @@ class FmuComponent(Component):
             except FmuError as exc:     # the outputs of the step cannot be read: it failed
                 raise self._step_failed(current_time, ERROR, f"after "
                                         f"{self._calls.do_step_name}: {exc}") from None
-            with np.errstate(invalid="ignore"):     # inf * 0 is NaN, as it should be here
-                finite = values.dot(self._zeros) == 0.0   # NaN unless every value is finite
-            if not finite:
+            # the sum is finite when every value is (or it overflowed: the values decide);
+            # unlike a product with zeros it makes numpy print no warning for an infinity
+            if not math.isfinite(values.dot(self._ones)):
                 bad = [self.model_description.by_reference(r).name
                        for r, x in zip(self._real_outputs, values, strict=True)
                        if not math.isfinite(x)]
-                raise self._step_failed(current_time, DISCARD,
-                                        f"non-finite output(s) {', '.join(bad)} after "
-                                        f"{self._calls.do_step_name}")
+                if bad:
+                    raise self._step_failed(current_time, DISCARD,
+                                            f"non-finite output(s) {', '.join(bad)} after "
+                                            f"{self._calls.do_step_name}")
         self.time = current_time + step_size
 
     def _stop_requested(self, current_time: float, step_size: float, why: str,
