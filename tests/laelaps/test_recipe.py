@@ -19,7 +19,8 @@ def test_the_shipped_tasks_carry_the_recipe():
     up = recipe_of(ROOT / "scenarios" / "ramp_up_10.toml")
     down = recipe_of(ROOT / "scenarios" / "ramp_down_10.toml")   # extends the up-ramp task
     assert up == down
-    assert up.plant == "minimal" and up.steps == 10_000 and up.task["w_drift"] == 5.0
+    assert up.plant == "minimal" and up.steps == 6_000 and up.task["w_drift"] == 5.0
+    assert up.task["fall_penalty"] == 1.0
     assert up.select == Selection(last=6, episodes=10, seed=100)
     assert not set(up.select.seeds()) & set(range(1000, 1020))   # apart from the reported
 
