@@ -22,6 +22,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "depends on its seed only, so the report is the same")
     parser.add_argument("--out", metavar="DIR", default="runs",
                         help="folder that receives the result folder (default: runs/)")
+    parser.add_argument("--resume", metavar="FOLDER",
+                        help="finish the evaluation in FOLDER (one that was stopped or "
+                             "killed) with the same command: its finished episodes are "
+                             "kept, the others run")
     parser.add_argument("--no-progress", action="store_true",
                         help="no progress on stderr (a bar on a terminal, a line per "
                              "episode in a log)")

@@ -369,3 +369,59 @@ def test_a_killed_training_stops_as_on_ctrl_c_without_a_traceback(tmp_path):
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "Error" not in err, err
     assert err.strip().splitlines()[-1] == "laelaps: interrupted"
+
+
+def _records(folder: Path) -> list[dict]:
+    report = json.loads((folder / "evaluation.json").read_text())
+    return [{k: v for k, v in e.items() if k != "wall_time"} for e in report["episode"]]
+
+
+def test_a_killed_evaluation_keeps_its_episodes_and_resumes_to_the_same_report(tmp_path, capsys):
+    argv = ["evaluate", SMALL_ACTOR, *TASK, "--episodes", "4", "--seed", "3", "--time-limit",
+            "1", "--no-progress"]
+    assert main([*argv, "--out", str(tmp_path / "whole")]) == 0
+    whole = last_line(capsys)
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "MPLBACKEND": "Agg"}
+    killed = subprocess.Popen([sys.executable, "-m", "laelaps", *argv, "--out",
+                               str(tmp_path / "killed")], cwd=ROOT, env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and killed.poll() is None:
+        folders = list((tmp_path / "killed").glob("evaluate-*"))
+        if folders and len(list(folders[0].glob("episode-*.json"))) >= 2:
+            break
+        time.sleep(0.02)
+    killed.send_signal(signal.SIGKILL)
+    killed.wait()
+    folder, = (tmp_path / "killed").glob("evaluate-*")
+    kept = {p.name: p.stat().st_mtime_ns for p in folder.glob("episode-*.json")}
+    assert 2 <= len(kept) < 4 and not (folder / "evaluation.json").exists()
+    assert not list(folder.glob("*.tmp")) and not list(folder.glob(".*.tmp"))
+    assert main([*argv, "--resume", str(folder)]) == 0
+    assert last_line(capsys) == folder
+    assert {p: folder.joinpath(p).stat().st_mtime_ns for p in kept} == kept  # not rerun
+    assert _records(folder) == _records(whole)
+    assert sorted(p.name for p in folder.glob("episode-*.json")) == [
+        f"episode-{s}.json" for s in range(3, 7)]
+
+
+@pytest.mark.parametrize("change, fragment", [
+    (["--episodes", "3", "--time-limit", "1"], "that evaluation's seeds was 2 seeds from 0"),
+    (["--episodes", "2", "--time-limit", "0.5"], "that evaluation's time_limit was 1.0"),
+    (["--episodes", "2", "--time-limit", "1", "--set", "plant.knee_torque_limit=40"],
+     "that evaluation's settings"),
+])
+def test_resuming_another_request_is_a_one_line_error(tmp_path, capsys, change, fragment):
+    base = ["evaluate", "baseline", *TASK, "--no-progress"]
+    assert main([*base, "--episodes", "2", "--time-limit", "1", "--out", str(tmp_path)]) == 0
+    folder = last_line(capsys)
+    assert main([*base, *change, "--resume", str(folder)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and fragment in err[0] and str(folder) in err[0]
+
+
+def test_resume_needs_an_evaluation_folder(tmp_path, capsys):
+    assert main(["evaluate", "baseline", *TASK, "--episodes", "1", "--resume",
+                 str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no request.json there" in err[0]
