@@ -14,6 +14,7 @@ from __future__ import annotations
 import importlib
 import inspect
 import math
+from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -37,6 +38,10 @@ OBSERVED = ("roll", "pitch", "yaw", "wx", "wy", "wz")
 #: velocity (m/s).
 OBSERVABLE = (*OBSERVED, "y", "vy")
 _ANGLES = ("roll", "pitch", "yaw")
+#: The start-pose offsets a task may draw per episode (:attr:`EnvConfig.start_height` ...):
+#: the key, its unit and its bound (height >= 0, angles within +-pi/2).
+START_OFFSETS = (("start_height", "m"), ("start_roll", "rad"), ("start_pitch", "rad"),
+                 ("start_yaw", "rad"))
 
 #: The 10 deg up-ramp task, shipped with the project.
 DEFAULT_SCENARIO = scenario_path("ramp_up_10")
@@ -95,7 +100,26 @@ class EnvConfig:
         to a uniform draw in [low, high] from the seeded generator, after the restore
         and before the start jitter. Empty (default): no randomisation. A scenario's
         ``[task.randomize_parameters]`` table gives them as
-        ``"plant.knee_torque_limit" = [42, 50]``.
+        ``"plant.knee_torque_limit" = [42, 50]``. The plants' payload
+        (``plant.payload_mass``, kg; ``plant.payload_x/y/z``, m) is drawn this way.
+    obs_noise : tuple of (str, float)
+        Sensor noise: ``(name, std)`` pairs, each an observed name (:attr:`observe`) and
+        the standard deviation of the zero-mean Gaussian noise added to it in every
+        observation, in its unit (rad, rad/s, m, m/s), >= 0; drawn from the episode's
+        seeded generator. Empty (default): no noise. A scenario's ``obs_noise`` is an
+        array of one std per observed value, in the order of ``observe``.
+    obs_latency : float or (float, float)
+        Sensor latency, s, >= 0, a whole multiple of the master's step: the observation
+        at an agent-step boundary is the one of that long before it (before the episode's
+        start: its first). ``(low, high)``: drawn per episode among the multiples of the
+        step in [low, high]. 0 (default): the present state.
+    start_height, start_roll, start_pitch, start_yaw : (float, float)
+        Per-episode start pose, ``(low, high)`` ranges of uniform draws: the lowest toe's
+        height above the terrain (m, >= 0) and the trunk's roll, pitch (about its own
+        axes) and yaw (about the vertical) offsets (rad, within +-pi/2), set after the
+        restore and the parameter draws, before the start jitter, through the plant's
+        ``offset_pose`` (:meth:`plant.LaelapsPlant.offset_pose`). ``(0, 0)`` (default):
+        the plant's own start.
     plant, controller : str
         Component names in the master.
     """
@@ -117,6 +141,12 @@ class EnvConfig:
     start_jitter: float = 0.0
     observe: tuple[str, ...] = OBSERVED
     randomize_parameters: tuple[tuple[str, float, float], ...] = ()
+    obs_noise: tuple[tuple[str, float], ...] = ()
+    obs_latency: float | tuple[float, float] = 0.0
+    start_height: tuple[float, float] = (0.0, 0.0)
+    start_roll: tuple[float, float] = (0.0, 0.0)
+    start_pitch: tuple[float, float] = (0.0, 0.0)
+    start_yaw: tuple[float, float] = (0.0, 0.0)
     plant: str = "plant"
     controller: str = "controller"
     extra_info: tuple[str, ...] = field(default=("body.z",))
@@ -153,6 +183,77 @@ class EnvConfig:
                 f"EnvConfig.observe must be distinct names from {', '.join(OBSERVABLE)}, "
                 f"got {list(self.observe)}"
             )
+        self._check_sensors()
+        for name, unit in START_OFFSETS:
+            lo, hi = _pair(getattr(self, name))
+            bound = (0.0, math.inf) if unit == "m" else (-0.5 * math.pi, 0.5 * math.pi)
+            if not (math.isfinite(lo) and math.isfinite(hi)
+                    and bound[0] <= lo <= hi <= bound[1]):
+                want = ">= 0 m" if unit == "m" else "within +-pi/2 rad"
+                raise ConfigurationError(
+                    f"EnvConfig.{name} must be (low, high) with low <= high, {want}, "
+                    f"got {getattr(self, name)!r}")
+
+    def _check_sensors(self) -> None:
+        """Refuse noise of an unobserved name or a negative std, and a negative latency."""
+        for entry in self.obs_noise:
+            ok = (isinstance(entry, tuple) and len(entry) == 2 and isinstance(entry[0], str)
+                  and _is_kind(entry[1], float) and math.isfinite(entry[1]) and entry[1] >= 0)
+            if not ok:
+                raise ConfigurationError(
+                    f"EnvConfig.obs_noise entries must be (name, std) with a finite std >= 0, "
+                    f"got {entry!r}")
+            if entry[0] not in self.observe:
+                raise ConfigurationError(
+                    f"EnvConfig.obs_noise: {entry[0]!r} is not observed; expected names from "
+                    f"the observation: {', '.join(self.observe)}")
+        lo, hi = self.latency_range
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi):
+            raise ConfigurationError(
+                f"EnvConfig.obs_latency must be a number >= 0 s or (low, high) with "
+                f"0 <= low <= high, got {self.obs_latency!r}")
+
+    @property
+    def latency_range(self) -> tuple[float, float]:
+        """:attr:`obs_latency` as a range (low, high), s."""
+        value = self.obs_latency
+        return (float(value), float(value)) if _is_kind(value, float) else _pair(value)
+
+    @property
+    def noise_std(self) -> np.ndarray:
+        """Standard deviation of each observed value's noise, in the order of
+        :attr:`observe` (0 where none), in its unit."""
+        std = dict(self.obs_noise)
+        return np.array([float(std.get(n, 0.0)) for n in self.observe])
+
+    def latency_steps(self, step_size: float) -> tuple[int, int]:
+        """:attr:`latency_range` in master steps of ``step_size`` s.
+
+        Raises
+        ------
+        ConfigurationError
+            A bound that is not a whole multiple of the step.
+        """
+        steps = []
+        for value in self.latency_range:
+            k = round(value / step_size)
+            if abs(k * step_size - value) > 1e-9 * max(step_size, value):
+                raise ConfigurationError(
+                    f"task.obs_latency: {value!r} s is not a whole multiple of the step "
+                    f"{step_size!r} s; expected 0, {step_size!r}, {2 * step_size!r}, ... s")
+            steps.append(int(k))
+        return steps[0], steps[1]
+
+    @property
+    def start_offsets(self) -> tuple[tuple[str, float, float], ...]:
+        """The start-pose draws, ``(name, low, high)`` for each of ``height``, ``roll``,
+        ``pitch``, ``yaw`` whose range is not (0, 0)."""
+        out = []
+        for name, _ in START_OFFSETS:
+            lo, hi = _pair(getattr(self, name))
+            if (lo, hi) != (0.0, 0.0):
+                out.append((name.removeprefix("start_"), float(lo), float(hi)))
+        return tuple(out)
 
     @classmethod
     def from_task(cls, task: Mapping[str, object], path: str | Path,
@@ -184,6 +285,8 @@ class EnvConfig:
             default = defaults[key]
             if key == "randomize_parameters":
                 values[key] = _randomize_entries(value, path)
+            elif key in _SENSOR_KEYS:
+                continue                        # after observe: see _sensor_values
             elif isinstance(default, tuple):
                 kind = str if key == "observe" else float
                 if not isinstance(value, list) or not all(_is_kind(v, kind) for v in value) \
@@ -196,10 +299,16 @@ class EnvConfig:
                 values[key] = float(value)
             else:
                 raise ScenarioError(path, where, f"got {value!r}, expected a number")
+        observe = values.get("observe", (base or cls()).observe)
+        values.update(_sensor_values(task, observe, path))
         try:
             return replace(base or cls(), **values)
         except ConfigurationError as exc:
-            raise ScenarioError(path, "task", str(exc)) from None
+            message = str(exc)
+            key = next((k for k in _OWN_ERROR_KEYS if message.startswith(f"EnvConfig.{k}")),
+                       None)
+            raise ScenarioError(path, "task" if key is None else f"task.{key}",
+                                message) from None
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, base: EnvConfig | None = None) -> EnvConfig:
@@ -230,6 +339,11 @@ class EnvConfig:
             As :meth:`from_task`.
         """
         cfg = cls.from_task(scenario.task, scenario.path, base)
+        try:
+            cfg.latency_steps(scenario.step_size)
+        except ConfigurationError as exc:
+            raise ScenarioError(scenario.path, "task.obs_latency",
+                                str(exc).removeprefix("task.obs_latency: ")) from None
         return replace(cfg, ramp_angle_deg=plant_ramp_angle_deg(scenario, cfg.plant))
 
 
@@ -237,7 +351,41 @@ class EnvConfig:
 #: comes from the plant, the component names from the scenario itself).
 TASK_KEYS = ("agent_period", "time_limit", "goal_distance", "max_roll", "max_pitch", "max_yaw",
              "max_lateral", "w_forward", "w_drift", "w_heading", "fall_penalty", "xc_range",
-             "yc_range", "start_jitter", "observe", "randomize_parameters")
+             "yc_range", "start_jitter", "observe", "randomize_parameters", "obs_noise",
+             "obs_latency", "start_height", "start_roll", "start_pitch", "start_yaw")
+#: Task keys read after the others (they depend on ``observe``).
+_SENSOR_KEYS = ("obs_noise", "obs_latency")
+#: Task keys whose refusal by :class:`EnvConfig` names the key itself.
+_OWN_ERROR_KEYS = (*_SENSOR_KEYS, *(name for name, _ in START_OFFSETS))
+
+
+def _sensor_values(task: Mapping[str, object], observe: Sequence[str], path: str | Path
+                   ) -> dict[str, object]:
+    """The ``obs_noise`` and ``obs_latency`` of a ``[task]`` table as :class:`EnvConfig`
+    values (``obs_noise`` as ``(name, std)`` pairs in the order of ``observe``)."""
+    values: dict[str, object] = {}
+    if "obs_noise" in task:
+        noise = task["obs_noise"]
+        ok = (isinstance(noise, list) and len(noise) == len(observe)
+              and all(_is_kind(v, float) and math.isfinite(v) and v >= 0 for v in noise))
+        if not ok:
+            raise ScenarioError(path, "task.obs_noise",
+                                f"got {noise!r}, expected an array of {len(observe)} numbers "
+                                f">= 0, the noise's standard deviation for each observed value "
+                                f"({', '.join(observe)}) in its unit (rad, rad/s, m, m/s)")
+        values["obs_noise"] = tuple((n, float(v)) for n, v in zip(observe, noise, strict=True))
+    if "obs_latency" in task:
+        latency = task["obs_latency"]
+        if _is_kind(latency, float):
+            values["obs_latency"] = float(latency)
+        elif isinstance(latency, list) and len(latency) == 2 \
+                and all(_is_kind(v, float) for v in latency):
+            values["obs_latency"] = (float(latency[0]), float(latency[1]))
+        else:
+            raise ScenarioError(path, "task.obs_latency",
+                                f"got {latency!r}, expected a number >= 0 (s) or an array "
+                                "[low, high] of two")
+    return values
 
 
 def plant_ramp_angle_deg(scenario: Scenario, component: str = "plant") -> float:
@@ -327,6 +475,14 @@ def _randomize_entries(table: object, path: str | Path
     return tuple(entries)
 
 
+def _pair(value: object) -> tuple[float, float]:
+    """``(low, high)`` of a two-number tuple or list; ``(nan, nan)`` (refused) otherwise."""
+    if isinstance(value, tuple | list) and len(value) == 2 \
+            and all(_is_kind(v, float) for v in value):
+        return float(value[0]), float(value[1])
+    return math.nan, math.nan
+
+
 def _is_kind(value: object, kind: type) -> bool:
     if kind is float:
         return isinstance(value, int | float) and not isinstance(value, bool)
@@ -348,8 +504,9 @@ class LaelapsEnv(gym.Env):
         the ramp angle (:meth:`EnvConfig.from_scenario`); with a ``master_factory``,
         the defaults.
     randomize : callable, optional
-        ``randomize(master, rng)`` called after each reset's restore (initial pose noise,
-        payload, ...), with the environment's seeded generator.
+        ``randomize(master, rng)`` called after each reset's restore and the task's own
+        draws (``config.randomize_parameters``, the start pose), with the environment's
+        seeded generator.
     settings : mapping, optional
         Component options or parameters changed from the scenario file's,
         ``{"plant.rolling_toes": True, "controller.pid.d": 20.0}``
@@ -362,8 +519,9 @@ class LaelapsEnv(gym.Env):
     -----
     Observation: roll, pitch, yaw (rad) and the body's angular rates wx, wy, wz (rad/s),
     float32, as the paper; ``config.observe`` may add the lateral offset ``y`` (m) and
-    velocity ``vy`` (m/s). Action: 8 values in [-1, 1], ``xc1..xc4, yc1..yc4`` for toes
-    RH, RF, LF, LH.
+    velocity ``vy`` (m/s); ``config.obs_latency`` delays it and ``config.obs_noise`` adds
+    seeded Gaussian noise to it (the limits and the reward use the true state). Action:
+    8 values in [-1, 1], ``xc1..xc4, yc1..yc4`` for toes RH, RF, LF, LH.
     Reward per agent step: ``w_f * d(|x - x0| / cos(ramp)) - w_d * d|y - y0|`` (paper eq. 2),
     less ``config.w_heading * d|yaw|`` and, on a step that ends the episode short of the
     goal, ``config.fall_penalty`` (both 0 by default).
@@ -431,6 +589,12 @@ class LaelapsEnv(gym.Env):
         self._start_steps = 0
         m.initialize()
         self._randomized = self._check_randomize()
+        self._latency_range = cfg.latency_steps(m.step_size)
+        self._latency = self._latency_range[0]          # master steps, this episode's
+        self._history: deque[np.ndarray] = deque(maxlen=1)
+        self._noise_std = cfg.noise_std
+        self._noisy = bool(np.any(self._noise_std > 0))
+        self._offset_pose = self._check_start_offsets()
         self._drawn: dict[str, float] = {}
         self._initial = m.snapshot()
         self._x0 = self._y0 = 0.0
@@ -452,6 +616,38 @@ class LaelapsEnv(gym.Env):
                     f"change between steps), e.g. plant.knee_torque_limit")
         return list(self.config.randomize_parameters)
 
+    def _check_start_offsets(self) -> Callable[..., None] | None:
+        """The plant's ``offset_pose`` when the task draws a start pose (else None)."""
+        cfg = self.config
+        if not cfg.start_offsets:
+            return None
+        comp = self.master.components[cfg.plant]
+        offset = getattr(comp, "offset_pose", None)
+        if not callable(offset):
+            keys = ", ".join(f"task.start_{name}" for name, _, _ in cfg.start_offsets)
+            raise ConfigurationError(
+                f"{keys}: the plant component {cfg.plant!r} ({type(comp).__name__}) cannot "
+                f"move its start pose (it has no offset_pose method); expected a plant such "
+                f"as plant:LaelapsPlant or plant:MinimalPlant")
+        return offset
+
+    def _draw_episode(self) -> None:
+        """The task's per-episode draws, in a fixed order from the seeded generator:
+        the tunable parameters (set), the start pose (applied), the latency."""
+        m, rng = self.master, self.np_random
+        self._drawn = {name: float(rng.uniform(lo, hi)) for name, lo, hi in self._randomized}
+        for name, value in self._drawn.items():
+            m.set(name, value)
+        offsets = self.config.start_offsets
+        if offsets and self._offset_pose is not None:
+            pose = {name: float(rng.uniform(lo, hi)) for name, lo, hi in offsets}
+            self._offset_pose(**pose)
+            self._drawn.update({f"start.{name}": value for name, value in pose.items()})
+        lo, hi = self._latency_range
+        self._latency = lo if lo == hi else int(rng.integers(lo, hi + 1))
+        if hi > 0:
+            self._drawn["obs_latency"] = self._latency * m.step_size
+
     @property
     def observation_names(self) -> tuple[str, ...]:
         """What each observation entry holds, in order (see :data:`OBSERVABLE`)."""
@@ -462,10 +658,10 @@ class LaelapsEnv(gym.Env):
         """How many distinct starts the start jitter draws from: 0 .. ``start_count - 1``
         master steps of neutral trotting (1 without jitter).
 
-        Without ``randomize`` or ``config.randomize_parameters`` an episode of a
-        deterministic policy depends on its start alone, so this many episodes are all the
-        task has; ``reset(options={"start_steps":
-        k})`` runs start k.
+        Without ``randomize``, ``config.randomize_parameters``, a start-pose draw or sensor
+        noise an episode of a deterministic policy depends on its start alone, so this
+        many episodes are all the task has; ``reset(options={"start_steps": k})`` runs
+        start k.
         """
         return start_count(self.config.start_jitter, self.master.step_size)
 
@@ -481,12 +677,30 @@ class LaelapsEnv(gym.Env):
             self.master.set(name, float(value))
 
     def observe(self) -> np.ndarray:
-        """The observation of the master's present state (float32, the task's order)."""
+        """The observation of the master's present state (float32, the task's order),
+        without the task's sensor latency and noise."""
+        return self._finish(self._measure(), noisy=False)
+
+    def _measure(self) -> np.ndarray:
+        """The observed values of the present state, as the plant gives them."""
         m = self.master
-        obs = np.array([m.get(n) for n in self._obs_names])
+        return np.array([m.get(n) for n in self._obs_names])
+
+    def _finish(self, values: np.ndarray, noisy: bool) -> np.ndarray:
+        """An observation from measured values: ``y`` from the episode's start, the
+        sensor noise when ``noisy``, angles clipped to +-pi, float32."""
+        obs = values.copy()
         obs[self._obs_y] -= self._y0
+        if noisy:
+            obs += self._noise_std * self.np_random.standard_normal(len(obs))
         obs[self._obs_angles] = np.clip(obs[self._obs_angles], -math.pi, math.pi)
         return obs.astype(np.float32)
+
+    def _observation(self) -> np.ndarray:
+        """What the agent sees at an agent-step boundary: the measurement of
+        ``obs_latency`` before it, with the sensor noise."""
+        values = self._history[0] if self._latency else self._measure()
+        return self._finish(values, self._noisy)
 
     def _position(self) -> tuple[float, float]:
         cfg = self.config
@@ -515,10 +729,7 @@ class LaelapsEnv(gym.Env):
         m = self.master
         chosen = self._chosen_start(options)
         m.restore(self._initial)
-        self._drawn = {name: float(self.np_random.uniform(lo, hi))
-                       for name, lo, hi in self._randomized}
-        for name, value in self._drawn.items():
-            m.set(name, value)
+        self._draw_episode()
         if self._randomize is not None:
             self._randomize(m, self.np_random)
         n = 0
@@ -538,7 +749,10 @@ class LaelapsEnv(gym.Env):
         self._progress, self._drift = 0.0, 0.0
         self._heading = abs(m.get(self._angle_names[2]))
         self._needs_reset = False
-        return self.observe(), self._info()
+        if self._latency:
+            first = self._measure()
+            self._history = deque([first] * (self._latency + 1), maxlen=self._latency + 1)
+        return self._observation(), self._info()
 
     def _chosen_start(self, options: dict | None) -> int | None:
         """The ``start_steps`` of reset's options, checked (None: draw it)."""
@@ -561,9 +775,12 @@ class LaelapsEnv(gym.Env):
         cfg, m = self.config, self.master
         self.apply_action(action)
         failure = None
+        n, latency = self._steps_per_action, self._latency
         try:
-            for _ in range(self._steps_per_action):
+            for i in range(n):
                 m.step()
+                if latency and i >= n - 1 - latency:   # the samples the boundary may need
+                    self._history.append(self._measure())
         except StepFailed as exc:
             failure = str(exc)
         x, y = self._position()
@@ -580,7 +797,7 @@ class LaelapsEnv(gym.Env):
             reward -= cfg.fall_penalty
             return obs, float(reward), True, False, self._info(reason="plant failure",
                                                                failure=failure)
-        obs = self.observe()
+        obs = self._observation()
         reason = None
         if abs(roll) > cfg.max_roll:
             reason = "roll"

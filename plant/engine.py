@@ -148,6 +148,7 @@ class IncrementalSolver:
         self.solver = exu.MainSolverImplicitSecondOrder()
         self._initialized = False
         self._restart = True
+        self._solve_accelerations = False
         self.retries = 0
 
     def initialize(self, start_time: float) -> None:
@@ -212,9 +213,25 @@ class IncrementalSolver:
             if error is None:
                 self.retries += i
                 self._restart = i > 0  # the next step restarts with the normal settings
+                self._solve_accelerations = False
                 return
         self.solver.it.currentTime = start
         raise StepError(error)
+
+    def restart(self, solve_accelerations: bool = False) -> None:
+        """Restart the solver from the current state at the next :meth:`advance`.
+
+        For a change of the model between steps (a body's mass) or of its state (a moved
+        start pose): the next step begins with a fresh Jacobian.
+
+        Parameters
+        ----------
+        solve_accelerations : bool
+            Solve the equations of motion for the accelerations at the restart instead of
+            taking those of the state (for a state that was moved by hand).
+        """
+        self._restart = True
+        self._solve_accelerations = self._solve_accelerations or bool(solve_accelerations)
 
     def _restart_from(self, state, acc, start: float, end_time: float, steps: int,
                       tolerance: float, min_step_divisor: float) -> None:
@@ -228,6 +245,7 @@ class IncrementalSolver:
         ti.numberOfSteps = steps
         ti.discontinuous.iterationTolerance = tolerance
         ti.minimumStepSize = self.options.internal_step / min_step_divisor
+        ti.generalizedAlpha.computeInitialAccelerations = self._solve_accelerations
         self.solver.InitializeSolverInitialConditions(self.mbs, self.settings)
         self.solver.it.endTime = float(end_time)
 

@@ -292,6 +292,24 @@ class StartPose:
 
 
 @dataclass(frozen=True)
+class PayloadParameters:
+    """A point mass fixed to the trunk: the start values of the plants' tunable
+    ``payload_mass``, ``payload_x``, ``payload_y``, ``payload_z`` parameters.
+
+    Attributes
+    ----------
+    mass : float
+        kg, >= 0. 0 (default): no payload, the robot as modelled.
+    position : tuple of 3 float
+        Where it sits, m, in the trunk frame (x forward, y left, z up) from the trunk's
+        centre of mass (in the reduced plants, that of the trunk with the four arms).
+    """
+
+    mass: float = 0.0
+    position: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
 class LaelapsParameters:
     """Everything about the robot, grouped."""
 
@@ -300,6 +318,7 @@ class LaelapsParameters:
     actuator: ActuatorParameters = field(default_factory=ActuatorParameters)
     contact: ContactParameters = field(default_factory=ContactParameters)
     start: StartPose = field(default_factory=StartPose)
+    payload: PayloadParameters = field(default_factory=PayloadParameters)
 
     @property
     def leg_mass(self) -> float:
@@ -310,7 +329,7 @@ class LaelapsParameters:
 
     @property
     def total_mass(self) -> float:
-        """Body plus four legs, kg."""
+        """Body plus four legs, kg (the payload, :attr:`payload`, not included)."""
         return self.body.mass + 4.0 * self.leg_mass
 
     def mirror_symmetric(self, hip_y: float = 0.2) -> LaelapsParameters:

@@ -31,14 +31,23 @@ from cosim.errors import StepFailed
 from . import kane
 from .kane import chain_row
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, LinkParameters, leg_forward_kinematics
-from .leg_math import LINK_TO_BASE, rot_z, tendon_energy
+from .leg_math import (
+    LINK_TO_BASE,
+    check_pose_offset,
+    rot_z,
+    tendon_energy,
+    touchdown_shift,
+    turned_attitude,
+)
 from .options import robot_options, with_torque_limits
 from .terrain import Terrain, make_terrain
 from .variables import (
     body_variables,
+    checked_payload,
     checked_tunables,
     leg_variables,
     local_variables,
+    payload_variables,
     tunable_variables,
 )
 
@@ -241,7 +250,11 @@ class MinimalPlant(Component):
     start_x : float
         World x of the body reference point at the start, m.
     params : LaelapsParameters, optional
-        Robot data.
+        Robot data; its ``payload`` gives the start values of the tunable parameters
+        ``payload_mass`` (kg) and ``payload_x``, ``payload_y``, ``payload_z`` (m, trunk
+        frame, from the trunk's centre of mass): a point mass fixed to the trunk, 0 kg by
+        default, which may change between steps (a chain-table row of its own, skipped
+        while its mass is 0).
     name : str, optional
         Instance name.
     """
@@ -286,11 +299,12 @@ class MinimalPlant(Component):
         self.start_knee = self.params.start.knee if start_knee is None else float(start_knee)
         self.start_height = float(start_height)
         self.start_x = float(start_x)
-        ap = self.params.actuator
+        ap, pp = self.params.actuator, self.params.payload
         super().__init__(leg_variables(self._legs) + body_variables()
                          + local_variables(self._legs)
                          + tunable_variables(ap.hip_torque_limit, ap.knee_torque_limit,
-                                             self.friction),
+                                             self.friction)
+                         + payload_variables(pp.mass, pp.position),
                          model_name=name or type(self).__name__,
                          description="Laelaps II, reduced, in minimal coordinates (numba)")
         ref = self._ref
@@ -314,7 +328,9 @@ class MinimalPlant(Component):
         self._hips = np.array([bp.hip_position(leg) for leg in self._legs]) - trunk.com
         nc = 2 if self.reduced else 3
         self._nc = nc
-        bodies = [kane.chain_row(trunk.mass, trunk.inertia, np.zeros(3), (0.0, ()), [], -1)]
+        bodies = [kane.chain_row(trunk.mass, trunk.inertia, np.zeros(3), (0.0, ()), [], -1),
+                  kane.chain_row(0.0, np.zeros((3, 3)), np.zeros(3), (0.0, ()), [], -1)]
+        self._payload_row = 1                          # the payload: a point on the trunk
         toes = []
         for i, leg in enumerate(self._legs):
             b, t = leg_chain(self.params, i, leg, trunk.com, parts, self.reduced)
@@ -404,9 +420,52 @@ class MinimalPlant(Component):
     # ------------------------------------------------------------------ stepping
     def _on_tune(self) -> None:
         limits, mu = checked_tunables(self._values, self._ref)
+        mass, position = checked_payload(self._values, self._ref)
         if self.motor_limits:
             self._model[kane.MODEL["torque_limit"]] = np.tile(limits, len(self._legs))
         self._model[kane.MODEL["mu"]] = mu
+        self._set_payload(mass, position)
+
+    def _set_payload(self, mass: float, position: np.ndarray) -> None:
+        """Put the payload ``mass`` (kg) at ``position`` (m, trunk frame, from the trunk's
+        centre of mass) into its chain-table row."""
+        row = self._chain[self._payload_row]
+        row[0] = mass
+        row[10:13] = position
+        self._mass[self._payload_row] = mass
+        self._total_mass = float(self._mass.sum())
+
+    @property
+    def total_mass(self) -> float:
+        """Mass of the whole robot, payload included, kg."""
+        return self._total_mass
+
+    def offset_pose(self, height: float = 0.0, roll: float = 0.0, pitch: float = 0.0,
+                    yaw: float = 0.0) -> None:
+        """Move the robot, at rest, to another start pose: turned and lifted as a whole.
+
+        As :meth:`plant.LaelapsPlant.offset_pose`: the trunk rotation becomes
+        ``Rz(yaw) R Ry(pitch) Rx(roll)`` about the trunk's centre of mass, then the robot
+        moves vertically until its lowest toe sphere is ``height`` (m, >= 0) above the
+        terrain; the joint angles stay.
+
+        Raises
+        ------
+        ConfigurationError
+            A value out of range, or a robot that is moving.
+        """
+        check_pose_offset(height, roll, pitch, yaw,
+                          float(np.max(np.abs(self._u), initial=0.0)))
+        turned = turned_attitude(self._R, roll, pitch, yaw)
+        toes = self._p + self._toe_points() @ turned.T
+        lift = touchdown_shift(toes, self.terrain, self.params.leg.toe_radius, height)
+        self._R[:, :] = turned
+        self._p[2] += lift
+        b = kane.OUT_PER_LEG * len(self._legs)
+        torque = self._out[b + 12:b + 20].copy()
+        kane.outputs(self._state, self._model, self._chain, self._terrain_xz, torque,
+                     self._out)
+        self._write_outputs()
 
     def _on_exit_initialization(self) -> None:
         self._on_tune()     # parameters set before initialisation

@@ -18,15 +18,17 @@ from .contact import add_sphere_terrain_pairs
 from .engine import IncrementalSolver, SolverOptions, StepError
 from .laelaps import GRAVITY, LEGS, LaelapsParameters, leg_forward_kinematics
 from .leg import LegHandles, LegOptions, build_leg, rot_link
-from .leg_math import tendon_energy
+from .leg_math import check_pose_offset, tendon_energy, touchdown_shift, turned_attitude
 from .options import robot_options, with_torque_limits
 from .readout import BodyFrames
 from .terrain import Terrain, make_terrain
 from .variables import (
     body_variables,
+    checked_payload,
     checked_tunables,
     leg_variables,
     local_variables,
+    payload_variables,
     tunable_variables,
 )
 
@@ -596,13 +598,21 @@ class LaelapsPlant(ExudynLegged):
     start_x : float
         World x of the body reference point at the start, m.
     params : LaelapsParameters, optional
-        Robot data (defaults from the reference model).
+        Robot data (defaults from the reference model); its ``payload`` gives the start
+        values of the tunable parameters ``payload_mass`` (kg) and ``payload_x``,
+        ``payload_y``, ``payload_z`` (m, trunk frame, from the trunk's centre of mass):
+        a point mass fixed to the trunk, 0 kg by default, which may change between steps
+        (the trunk body's mass, centre of mass and inertia are changed in place).
     name : str, optional
         Instance name.
     """
 
     def _base_body(self) -> int:
         return self.trunk
+
+    def _variables(self) -> list:
+        pp = self.params.payload
+        return super()._variables() + payload_variables(pp.mass, pp.position)
 
     def _build(self) -> None:
         bp = self.params.body
@@ -626,6 +636,10 @@ class LaelapsPlant(ExudynLegged):
                                               referenceRotationMatrix=base_rot,
                                               gravity=[0.0, 0.0, -self.gravity], show=False)
         self._bodies.append(self.trunk)
+        trunk = self.mbs.GetObject(self.trunk)
+        self._bare_trunk = {k: np.array(trunk[k], dtype=float, copy=True)
+                            for k in ("mass", "inertia", "centerOfMass")}
+        self._payload = (0.0, np.zeros(3))          # what the trunk body holds now
         for leg in self._legs:
             h = self._add_leg(leg, self.trunk, base_pos, base_rot, bp.hip_position(leg),
                               bp.arm_position(leg))
@@ -635,6 +649,90 @@ class LaelapsPlant(ExudynLegged):
         self._base_load = self.mbs.AddLoad(eu.LoadTorqueVector(markerNumber=mb,
                                                                loadVector=[0.0, 0.0, 0.0],
                                                                bodyFixed=True))
+
+    # ------------------------------------------------------------------ payload
+    def _on_tune(self) -> None:
+        super()._on_tune()
+        self._set_payload(*checked_payload(self._values, self._ref))
+
+    def _set_payload(self, mass: float, position: np.ndarray) -> None:
+        """Give the trunk body the payload ``mass`` (kg) at ``position`` (m, trunk frame,
+        from the trunk's centre of mass); the bare trunk's own data when ``mass`` is 0."""
+        held_mass, held_position = self._payload
+        if mass == held_mass and (mass == 0.0 or np.array_equal(position, held_position)):
+            return
+        data = dict(self._bare_trunk)
+        if mass > 0.0:
+            bare = data
+            xx, yy, zz, yz, xz, xy = bare["inertia"]
+            J = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+            total = (eu.RigidBodyInertia(float(bare["mass"]), J, bare["centerOfMass"],
+                                         inertiaTensorAtCOM=False)
+                     + eu.RigidBodyInertia(mass, np.zeros((3, 3)), self._com_local + position,
+                                           inertiaTensorAtCOM=True))
+            data = {"mass": total.mass, "inertia": np.asarray(total.GetInertia6D()),
+                    "centerOfMass": np.asarray(total.COM())}
+        for key, value in data.items():
+            self.mbs.SetObjectParameter(self.trunk, key, value if key != "mass"
+                                        else float(value))
+        self._payload = (mass, np.array(position, dtype=float))
+        self._solver.restart()
+
+    @property
+    def total_mass(self) -> float:
+        """Mass of the whole model, payload included, kg."""
+        return float(sum(m for _, m, _, _ in self.mass_properties()))
+
+    # ------------------------------------------------------------------ start pose
+    def offset_pose(self, height: float = 0.0, roll: float = 0.0, pitch: float = 0.0,
+                    yaw: float = 0.0) -> None:
+        """Move the robot, at rest, to another start pose: turned and lifted as a whole.
+
+        The robot turns rigidly about its trunk's centre of mass to the trunk rotation
+        ``Rz(yaw) R Ry(pitch) Rx(roll)`` (roll and pitch about the trunk's axes, yaw
+        about the world's z; from a level start its roll, pitch and yaw become these
+        angles), then moves vertically until its lowest toe sphere is ``height`` above
+        the terrain. The joint angles stay. The solver restarts there (accelerations
+        solved for anew).
+
+        Parameters
+        ----------
+        height : float
+            Clearance of the lowest toe, m, >= 0 (0: touching).
+        roll, pitch, yaw : float
+            Attitude offsets, rad, each within +-pi/2.
+
+        Raises
+        ------
+        ConfigurationError
+            A value out of range, or a robot that is moving.
+        """
+        sd = self.mbs.systemData
+        q = np.array(sd.GetODE2Coordinates(), dtype=float)
+        q_t = np.asarray(sd.GetODE2Coordinates_t(), dtype=float)
+        check_pose_offset(height, roll, pitch, yaw, float(np.max(np.abs(q_t), initial=0.0)))
+        self._update_frames()
+        fr = self._body_frames
+        b = self._rows_base
+        centre = fr.position[b] + fr.rotation[b] @ self._com_local
+        turn = turned_attitude(fr.rotation[b], roll, pitch, yaw) @ fr.rotation[b].T
+        toes = np.array([centre + turn @ (self._pos(h.toe_body, h.toe_local) - centre)
+                         for h in self.legs.values()])
+        lift = np.array([0.0, 0.0, touchdown_shift(toes, self.terrain,
+                                                   self.params.leg.toe_radius, height)])
+        for body in self._bodies:
+            idx = np.asarray(self._ltg[body], dtype=int)[:7]
+            i = fr.row[body]
+            position = centre + turn @ (fr.position[i] - centre) + lift
+            ep = np.asarray(eu.RotationMatrix2EulerParameters(turn @ fr.rotation[i]))
+            old = self._q_ref[idx[3:]] + q[idx[3:]]
+            if float(ep @ old) < 0.0:
+                ep = -ep                             # the same rotation, nearer the old
+            q[idx[:3]] = position - self._q_ref[idx[:3]]
+            q[idx[3:]] = ep - self._q_ref[idx[3:]]
+        sd.SetODE2Coordinates(q, configuration=exu.ConfigurationType.Current)
+        self._solver.restart(solve_accelerations=True)
+        self._write_outputs()
 
     def _base_outputs(self, R: np.ndarray, w: np.ndarray) -> None:
         v, ref = self._values, self._ref

@@ -122,6 +122,63 @@ def checked_tunables(values: np.ndarray, ref: dict[str, int]) -> tuple[np.ndarra
     return limits, mu
 
 
+PAYLOAD_NAMES = ("payload_mass", "payload_x", "payload_y", "payload_z")
+"""The payload's tunable parameters: mass (kg) and position (m, trunk frame, from the
+trunk's centre of mass)."""
+
+
+def payload_variables(mass: float, position: Sequence[float]) -> list[Variable]:
+    """The tunable parameters of a point mass fixed to the trunk, starting at the given
+    values.
+
+    Parameters
+    ----------
+    mass : float
+        Start value of ``payload_mass``, kg.
+    position : sequence of 3 float
+        Start values of ``payload_x``, ``payload_y``, ``payload_z``, m: the point in the
+        trunk frame (x forward, y left, z up) from the trunk's centre of mass.
+    """
+    out = [real("payload_mass", "parameter", float(mass), "kg",
+                "point mass fixed to the trunk", variability="tunable")]
+    for axis, value in zip("xyz", position, strict=True):
+        out.append(real(f"payload_{axis}", "parameter", float(value), "m",
+                        f"payload position {axis}, trunk frame, from the trunk's centre of mass",
+                        variability="tunable"))
+    return out
+
+
+def checked_payload(values: np.ndarray, ref: dict[str, int]) -> tuple[float, np.ndarray]:
+    """The payload parameters held in ``values``, checked.
+
+    Parameters
+    ----------
+    values : ndarray
+        A component's variable values.
+    ref : dict of str to int
+        Its value references by name.
+
+    Returns
+    -------
+    mass : float
+        kg.
+    position : ndarray
+        m, trunk frame, from the trunk's centre of mass.
+
+    Raises
+    ------
+    ConfigurationError
+        A mass that is not finite >= 0, or a coordinate that is not finite.
+    """
+    mass, *position = (float(values[ref[n]]) for n in PAYLOAD_NAMES)
+    if not (math.isfinite(mass) and mass >= 0):
+        raise ConfigurationError(f"payload_mass must be a finite number >= 0 kg, got {mass!r}")
+    for axis, value in zip("xyz", position, strict=True):
+        if not math.isfinite(value):
+            raise ConfigurationError(f"payload_{axis} must be a finite number (m), got {value!r}")
+    return mass, np.array(position)
+
+
 def body_variables() -> list[Variable]:
     """The trunk's outputs (contract names and units): CoM position (m), attitude (rad,
     z-y-x), angular velocity in the body frame (rad/s) and CoM velocity (m/s)."""
