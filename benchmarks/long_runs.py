@@ -5,8 +5,9 @@ resident memory over time.
 a plant preset (``exudyn``: the reduced Exudyn robot; ``minimal``: the
 minimal-coordinate plant), with the ellipse's half-length ``controller.trajectory.a``
 cut from 30 mm to the few millimetres at which that plant trots on the spot
-(:data:`STEP_LENGTH`, measured: under 1 cm/s forward or back), so that it stays on the
-flat ground (10 m behind the start, 50 m ahead) for an hour. The master runs without a
+(:data:`STEP_LENGTH`, measured: under 1 cm/s forward or back), on flat ground of
+:data:`GROUND` m square around the start (the scenario's own is 60 x 20 m, which an
+hour of the trot's slow turning and sidestepping leaves). The master runs without a
 recorder in chunks of ``--sample-every`` simulated seconds; after each chunk the
 process's resident memory (``VmRSS`` of ``/proc/self/status``), the trunk's position
 and attitude are sampled. A failure is a ``StepFailed``, a non-finite output, the trunk
@@ -60,6 +61,8 @@ FLAT_TROT = ROOT / "scenarios" / "flat_trot.toml"
 STEP_LENGTH = {"minimal": 0.0065, "exudyn": 0.007}
 """The ellipse's half-length at which each plant trots on the spot, m (the task's is
 0.03 m; 5 mm walks back, 7.5 mm forward, at about 3 cm/s on the minimal plant)."""
+GROUND = 400.0
+"""Side of the square of flat ground, m, centred on the start."""
 MIN_HEIGHT = 0.3
 """Trunk height below which the trot counts as failed, m."""
 MAX_TILT = 0.5
@@ -83,13 +86,19 @@ def growth(samples: list[dict[str, Any]]) -> float:
 def trot(plant: str, sim_time: float, every: float, step_length: float | None = None
          ) -> dict[str, Any]:
     """The open-loop trot on the spot for ``sim_time`` s of the plant preset ``plant``."""
+    from dataclasses import replace
+
     import numpy as np
 
     from cosim import StepFailed
     from cosim.scenario import read_scenario
     from laelaps.options import preset_overlay
+    from plant.terrain import flat
 
     scenario = read_scenario(FLAT_TROT, [preset_overlay("plant", plant)])
+    spec = scenario.components["plant"]     # the preset's plant on the large ground
+    scenario.components["plant"] = replace(spec, options={
+        **spec.options, "terrain": flat(GROUND, GROUND, -GROUND / 2)})
     a = STEP_LENGTH.get(plant, STEP_LENGTH["exudyn"]) if step_length is None else step_length
     scenario = scenario.with_settings({"controller.trajectory.a": a})
     scenario = scenario.with_stop_time(sim_time)

@@ -30,7 +30,23 @@ run's kept actors. A flag given on the command line wins over the table's value.
     episodes = 10              # training plant (seeds 100-109: apart from the reported)
     seed = 100
 
+    [train.refine]             # a second stage (DDPG), from the first stage's choice
+    steps = 4000
+    eval_interval = 250
+    [train.refine.task]        # merged over [train.task]
+    w_drift = 10.0
+    [train.refine.ddpg]        # merged over [train.ddpg]
+    actor_delay = 1000         # the critic learns the new reward before the actor moves
+    ou_sigma = 0.1
+    [train.refine.select]      # default: [train.select]
+    last = 8
+
 The chosen actor is copied to ``RUN/policy.pt``; the ranking is ``RUN/selection.json``.
+With a ``[train.refine]`` table the first stage's choice goes to ``RUN/stage-1.pt`` and
+the second stage trains in ``RUN/refine/`` (a run folder of its own: config, progress,
+kept actors, ``selection.json``) with that actor as its start (``--init-policy``: a
+fresh critic, which ``actor_delay`` lets learn first); its choice is ``RUN/policy.pt``.
+``RUN/policy.pt`` exists only once the whole recipe has run.
 """
 
 from __future__ import annotations
@@ -41,12 +57,18 @@ from typing import Any
 from .options import CliError
 
 RECIPE_KEYS = ("learner", "plant", "controller", "steps", "eval_interval", "set", "task",
-               "ddpg", "select")
+               "ddpg", "select", "refine")
+REFINE_KEYS = ("steps", "eval_interval", "set", "task", "ddpg", "select")
+"""The keys of ``[train.refine]``: a stage on the first one's plant, learner and seed."""
 LEARNERS = ("ddpg", "td3", "sac")
 """Our DDPG, and Stable-Baselines3's TD3 and SAC (:mod:`agent.sb3_learner`) on the same
 settings where they have them."""
 POLICY_NAME = "policy.pt"
 """The run folder's chosen actor, when the recipe selects one."""
+STAGE1_NAME = "stage-1.pt"
+"""The first stage's chosen actor, where a refinement stage follows (its start)."""
+REFINE_DIR = "refine"
+"""The refinement stage's run folder, inside the recipe's."""
 
 
 @dataclass(frozen=True)
@@ -90,10 +112,14 @@ class Recipe:
     task: dict[str, Any] = field(default_factory=dict)
     ddpg: dict[str, Any] = field(default_factory=dict)
     select: Selection | None = None
+    refine: Recipe | None = None
 
     @classmethod
-    def from_table(cls, table: dict[str, Any], where: str) -> Recipe:
+    def from_table(cls, table: dict[str, Any], where: str, prefix: str = "") -> Recipe:
         """Check ``table`` (a scenario's ``[train]``); ``where`` names the file in errors.
+
+        ``prefix`` is ``"refine."`` for the ``[train.refine]`` table (its keys are
+        :data:`REFINE_KEYS`; ``steps`` is required there).
 
         Raises
         ------
@@ -103,11 +129,14 @@ class Recipe:
         from agent.config import DDPGConfig
 
         def fail(key: str, expected: str, got: Any) -> None:
-            raise CliError(f"{where}: [train] {key}: got {got!r}, expected {expected}")
+            raise CliError(f"{where}: [train] {prefix}{key}: got {got!r}, expected {expected}")
 
+        allowed = REFINE_KEYS if prefix else RECIPE_KEYS
         for key in table:
-            if key not in RECIPE_KEYS:
-                fail(key, f"one of the keys {', '.join(RECIPE_KEYS)}", key)
+            if key not in allowed:
+                fail(key, f"one of the keys {', '.join(allowed)}", key)
+        if prefix and "steps" not in table:
+            fail("steps", "the refinement stage's agent steps (a whole number >= 1)", None)
         if table.get("learner", "ddpg") not in LEARNERS:
             fail("learner", f"one of {', '.join(LEARNERS)}", table["learner"])
         for key in ("plant", "controller"):
@@ -118,7 +147,7 @@ class Recipe:
             if value is not None and (isinstance(value, bool) or not isinstance(value, int)
                                       or value < 1):
                 fail(key, "a whole number of agent steps >= 1", value)
-        for key in ("set", "task", "ddpg", "select"):
+        for key in ("set", "task", "ddpg", "select", "refine"):
             if not isinstance(table.get(key, {}), dict):
                 fail(key, "a table", table[key])
         known = {f.name for f in fields(DDPGConfig)}
@@ -144,7 +173,9 @@ class Recipe:
                     fail(f"select.{name}", "a whole number" + (" >= 0" if name == "seed"
                                                                else " >= 1"), value)
             select = Selection(**given)
+        refine = (cls.from_table(table["refine"], where, "refine.") if "refine" in table
+                  else None)
         return cls(table.get("learner", "ddpg"), table.get("plant"), table.get("controller"),
                    table.get("steps"),
                    table.get("eval_interval"), dict(table.get("set", {})),
-                   dict(table.get("task", {})), dict(table.get("ddpg", {})), select)
+                   dict(table.get("task", {})), dict(table.get("ddpg", {})), select, refine)

@@ -11,7 +11,7 @@ from typing import Any
 from cosim.files import write_atomic
 
 from .options import CliError, preset_overlay, settings_of
-from .recipe import POLICY_NAME, Recipe, Selection
+from .recipe import POLICY_NAME, REFINE_DIR, STAGE1_NAME, Recipe, Selection
 from .tasks import scenario_env
 
 TRAIN_OUT = "runs"
@@ -104,6 +104,14 @@ def train_command(args: argparse.Namespace) -> int:
         plant = args.plant or recipe.plant or "the file's own"
         print(f"recipe of {path}: {describe_recipe(recipe, config, select, plant)}")
     learner = args.learner or run_own.get("learner") or recipe.learner
+    refine = recipe.refine if not (args.no_refine or args.no_recipe) else None
+    if refine is not None and (select is None or learner != "ddpg"):
+        why = "no choice to start from (--select-episodes 0)" if select is None \
+            else f"it refines with our DDPG, and this run's learner is {learner}"
+        print(f"recipe of {path}: refinement stage skipped: {why}")
+        refine = None
+    if args.refine_steps is not None and args.refine_steps < 1:
+        raise CliError(f"--refine-steps must be >= 1, got {args.refine_steps}")
     if learner != "ddpg" and (args.init_policy or args.init_checkpoint):
         raise CliError(f"--init-policy and --init-checkpoint start our DDPG's networks; "
                        f"the {learner} learner starts from scratch")
@@ -120,9 +128,62 @@ def train_command(args: argparse.Namespace) -> int:
     if select is not None:
         _, select_env = scenario_env(path, args.time_limit, args.start_jitter, given_settings,
                                      overlays)
-        choose_policy(out, path, select_env, select)
+        chosen = choose_policy(out, path, select_env, select,
+                               STAGE1_NAME if refine is not None else POLICY_NAME)
+        if refine is not None:
+            refine_stage(args, path, recipe, refine, config, given_settings, overlays, chosen,
+                         select, out)
     print(out.resolve())
     return 0
+
+
+def refine_stage(args: argparse.Namespace, path: Path, recipe: Recipe, refine: Recipe,
+                 first: Any, settings: dict[str, Any], overlays: tuple[Any, ...],
+                 start: Path, select: Selection, out: Path) -> Path:
+    """The recipe's ``[train.refine]`` stage in ``out/refine``, from the actor ``start``.
+
+    Its ``--set`` settings, training-only task keys and DDPG settings are the first
+    stage's with ``refine``'s over them; its plant, learner and seed are the first
+    stage's. Its choice (``refine.select``, else the first stage's ``select``) is copied
+    to ``out/policy.pt``. With ``--resume`` an unfinished stage is resumed.
+    """
+    from agent.checkpoint import CHECKPOINT_NAME
+    from agent.config import DDPGConfig
+    from agent.train import train
+
+    folder = out / REFINE_DIR
+    stage_settings = {**settings, **refine.settings}
+    task = {**recipe.task, **refine.task}
+    _, env_fn = scenario_env(path, args.time_limit, args.start_jitter, stage_settings,
+                             overlays + (({"task": task},) if task else ()))
+    resume = args.resume and (folder / CHECKPOINT_NAME).is_file()
+    own = _run_config(folder) if resume else {}     # a resume repeats the stage's own
+    ddpg = {f.name: getattr(first.ddpg, f.name) for f in fields(DDPGConfig)}
+    ddpg.update({k: v for k, v in refine.ddpg.items() if getattr(args, f"ddpg_{k}") is None})
+    ddpg.update({k: v for k, v in own.get("ddpg", {}).items()
+                 if k in ddpg and getattr(args, f"ddpg_{k}", None) is None})
+    config = replace(first, total_steps=args.refine_steps or own.get("total_steps")
+                     or refine.steps,
+                     eval_interval=own.get("eval_interval") or refine.eval_interval
+                     or first.eval_interval,
+                     keep_actors=True, init_policy=str(start), init_checkpoint=None,
+                     ddpg=DDPGConfig(**ddpg))
+    _check_run_settings(folder, stage_settings, resume)
+    words = [f"{config.total_steps} steps from {start.name}"]
+    words += [f"task {k} = {v}" for k, v in refine.task.items()]
+    words += [f"{k} = {v}" for k, v in {**refine.settings, **refine.ddpg}.items()]
+    print(f"refinement stage: {', '.join(words)}")
+    result = train(env_fn, config, folder, resume=resume)
+    from .report import write_report
+
+    write_report(folder)
+    print(f"refined {path.stem}: best evaluation reward {result_best(result)}")
+    stage_select = refine.select or select
+    if args.select_episodes is not None and refine.select is not None:
+        stage_select = replace(stage_select, episodes=args.select_episodes)
+    _, select_env = scenario_env(path, args.time_limit, args.start_jitter, stage_settings,
+                                 overlays)
+    return choose_policy(folder, path, select_env, stage_select, POLICY_NAME, out)
 
 
 def recipe_of(path: Path) -> Recipe:
@@ -162,12 +223,15 @@ def describe_recipe(recipe: Recipe, config: Any, select: Selection | None, plant
         seeds = select.seeds()
         words.append(f"then the last {select.last} kept actors ranked on seeds {seeds[0]}-"
                      f"{seeds[-1]}")
+    if recipe.refine is not None:
+        words.append(f"then a refinement stage of {recipe.refine.steps} steps from the choice")
     return ", ".join(words)
 
 
-def choose_policy(run: Path, scenario: Path, env_fn: Any, select: Selection) -> Path:
+def choose_policy(run: Path, scenario: Path, env_fn: Any, select: Selection,
+                  name: str = POLICY_NAME, into: Path | None = None) -> Path:
     """Rank the run's last kept actors on ``select``'s seeds; copy the first to
-    ``RUN/policy.pt`` (atomically) and return its path."""
+    ``INTO/name`` (``into`` defaults to ``run``; atomically) and return its path."""
     from .selection import kept_actors, rank_kept_actors
 
     actors = kept_actors(run)[-select.last:]
@@ -176,7 +240,7 @@ def choose_policy(run: Path, scenario: Path, env_fn: Any, select: Selection) -> 
     table = rank_kept_actors(run, scenario, env_fn, actors, select.seeds(),
                              select.drift_limit, select.rank_by)
     best = table["ranking"][0]
-    target = run / POLICY_NAME
+    target = (run if into is None else into) / name
     write_atomic(target, Path(best["actor"]).read_bytes())
     print(f"chosen: step {best['step']} -> {target}")
     return target

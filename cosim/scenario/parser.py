@@ -201,7 +201,7 @@ class Parser:
         plots = self.plot_specs(data.get("plots", []), names)
         task = self.plain_table(data.get("task", {}), "task",
                                 sub_tables=("randomize_parameters",))
-        train = self.plain_table(data.get("train", {}), "train", depth=2)
+        train = self.plain_table(data.get("train", {}), "train", depth=3)
         return Scenario(self.path.resolve(), step, stop, start, algorithm, description,
                         components, connect, connections, inputs, record, decimation, plots,
                         task, train, self.sources)

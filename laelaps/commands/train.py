@@ -60,6 +60,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--select-episodes", type=int, default=None, metavar="N",
                         help="episodes per actor of the recipe's choice of the shipped "
                              "actor (default: the [train.select] table's; 0: no choice)")
+    parser.add_argument("--refine-steps", type=int, default=None, metavar="N",
+                        help="agent steps of the recipe's refinement stage (default: the "
+                             "[train.refine] table's)")
+    parser.add_argument("--no-refine", action="store_true",
+                        help="stop after the recipe's first stage and its choice")
     add_ddpg_options(parser)
     add_settings_option(parser)
 

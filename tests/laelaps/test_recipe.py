@@ -37,6 +37,12 @@ def test_the_shipped_tasks_carry_the_recipe():
     ({"select": {"rank_by": "luck"}}, "[train] select.rank_by: got 'luck'"),
     ({"select": {"drift_limit": -1}}, "[train] select.drift_limit: got -1"),
     ({"select": {"lats": 2}}, "[train] select.lats: got 'lats', expected one of last"),
+    ({"refine": {"eval_interval": 2}}, "[train] refine.steps: got None, expected the "
+                                       "refinement stage's agent steps"),
+    ({"refine": {"steps": 2, "plant": "minimal"}}, "[train] refine.plant: got 'plant', "
+                                                   "expected one of the keys steps"),
+    ({"refine": {"steps": 2, "ddpg": {"sigma": 1}}}, "[train] refine.ddpg.sigma"),
+    ({"refine": 3}, "[train] refine: got 3, expected a table"),
 ])
 def test_a_bad_recipe_is_a_one_line_error(table, match):
     with pytest.raises(CliError) as err:
@@ -80,6 +86,51 @@ def test_train_runs_the_recipe_and_a_flag_wins(tmp_path, capsys):
     assert any("minimal" in str(o) for o in selection["overlays"])
     chosen = selection["ranking"][0]["actor"]
     assert (out / POLICY_NAME).read_bytes() == Path(chosen).read_bytes()
+
+
+REFINED = ("[train]\nsteps = 4\neval_interval = 2\n"
+           "[train.ddpg]\nbuffer_size = 600\n"
+           "[train.select]\nlast = 2\nepisodes = 1\nseed = 7\n"
+           "[train.refine]\nsteps = 500\neval_interval = 1\n"
+           "[train.refine.task]\nw_drift = 9.0\n"
+           "[train.refine.ddpg]\nactor_delay = 3\nou_sigma = 0.05\n"
+           "[train.refine.select]\nlast = 3\nepisodes = 1\nseed = 8\n")
+
+
+def test_a_refinement_stage_starts_from_the_first_choice_and_ships_its_own(tmp_path, capsys):
+    task = tmp_path / "task.toml"
+    task.write_text(f'extends = "{ROOT / "scenarios" / "ramp_up_10.toml"}"\n' + REFINED)
+    out = tmp_path / "run"
+    assert main(["train", str(task), "--refine-steps", "3", "--time-limit", "1", "--serial",
+                 "--seed", "3", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "then a refinement stage of 500 steps" in printed
+    assert "refinement stage: 3 steps from stage-1.pt, task w_drift = 9.0" in printed
+    first = json.loads((out / "selection.json").read_text())
+    assert (out / "stage-1.pt").read_bytes() == Path(first["ranking"][0]["actor"]).read_bytes()
+    config = json.loads((out / "refine" / "config.json").read_text())
+    assert config["total_steps"] == 3 and config["eval_interval"] == 1
+    assert config["init_policy"] == str(out / "stage-1.pt") and config["keep_actors"]
+    assert config["ddpg"]["actor_delay"] == 3 and config["ddpg"]["ou_sigma"] == 0.05
+    assert config["ddpg"]["buffer_size"] == 600 and config["ddpg"]["seed"] == 3  # stage 1's
+    second = json.loads((out / "refine" / "selection.json").read_text())
+    assert sorted(r["step"] for r in second["ranking"]) == [1, 2, 3] and second["seeds"] == [8]
+    assert second["task"]["w_drift"] == 2.0     # the choice runs the file's own task
+    assert (out / POLICY_NAME).read_bytes() == Path(second["ranking"][0]["actor"]).read_bytes()
+    # resuming the finished recipe trains nothing more and chooses the same
+    assert main(["train", str(task), "--resume", "--time-limit", "1", "--out", str(out)]) == 0
+    assert (out / POLICY_NAME).read_bytes() == Path(second["ranking"][0]["actor"]).read_bytes()
+    assert json.loads((out / "refine" / "config.json").read_text())["total_steps"] == 3
+
+
+def test_no_refine_ships_the_first_stages_choice(tmp_path, capsys):
+    task = tmp_path / "task.toml"
+    task.write_text(f'extends = "{ROOT / "scenarios" / "ramp_up_10.toml"}"\n' + REFINED)
+    out = tmp_path / "run"
+    assert main(["train", str(task), "--no-refine", "--time-limit", "1", "--serial",
+                 "--out", str(out)]) == 0
+    assert (out / POLICY_NAME).is_file() and not (out / "refine").exists()
+    assert not (out / "stage-1.pt").exists()
 
 
 def test_select_episodes_zero_skips_the_choice(tmp_path, capsys):
