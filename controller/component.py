@@ -21,7 +21,13 @@ from typing import Any, ClassVar
 from cosim import Component, ConfigurationError, StepFailed, real
 
 from .kinematics import LegIK
-from .parameters import LEGS, PARAMETER_VARIABLES, ControllerParameters, checked_overrides
+from .parameters import (
+    LEGS,
+    PARAMETER_VARIABLES,
+    TUNABLE_PARAMETERS,
+    ControllerParameters,
+    checked_overrides,
+)
 from .pid import pid_step
 
 INPUTS_PER_LEG = ("toe.xc", "toe.yc", "hip.angle", "hip.velocity", "knee.angle",
@@ -113,7 +119,9 @@ class LaelapsController(Component):
                                  if name.endswith("torque") else [])
                 feedthrough[f"{leg}.{name}"] = deps
         for var, (field_name, unit, text) in PARAMETER_VARIABLES.items():
-            variables.append(real(var, "parameter", getattr(q, field_name), unit, text))
+            variables.append(real(var, "parameter", getattr(q, field_name), unit, text,
+                                  variability="tunable" if var in TUNABLE_PARAMETERS
+                                  else "fixed"))
         super().__init__(variables, feedthrough,
                          description="Laelaps II toe planner, leg IK and joint PIDs")
         ref = self._ref
@@ -155,6 +163,11 @@ class LaelapsController(Component):
         self._clear_state()
         self._values[self._out_idx] = self._law(self.time, self._values[self._in_idx].tolist(),
                                                 commit=False)
+
+    def _on_tune(self) -> None:
+        """A tunable parameter (:data:`TUNABLE_PARAMETERS`) changed: the law takes the new
+        gains from the next step (a value the parameters refuse is a ConfigurationError)."""
+        self._configure(self._read_parameters())
 
     def _on_reset(self) -> None:
         self._configure(self.parameters_at_start())

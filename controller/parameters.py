@@ -242,3 +242,8 @@ PARAMETER_VARIABLES: dict[str, tuple[str, str, str]] = {
     "knee.angle_start": ("knee_start", "rad", "knee command held before the first valid IK"),
 }
 """cosim parameter variable name -> (field of ControllerParameters, unit, description)."""
+
+TUNABLE_PARAMETERS: tuple[str, ...] = ("pid.p", "pid.i", "pid.d", "pid.torque_limit")
+"""The parameters that may change between steps (FMI ``tunable``): the PID's gains and
+its saturation, so that a task can draw them per episode and a restore undoes them. The
+others shape the trajectory, the kinematics and the timing, and are ``fixed``."""

@@ -56,11 +56,16 @@ def start_count(scenario: Any, start_jitter: float) -> int:
 def check_all_starts(config: Any, option: str = "--episodes all") -> None:
     """Refuse the every-start evaluation of a task that randomises more than the start:
     its episodes of one start differ, so one from each is not the exact rate."""
-    if config.randomize_parameters:
-        names = ", ".join(name for name, _, _ in config.randomize_parameters)
-        raise CliError(f"{option}: this task also randomises {names} per episode, so one "
-                       f"episode from each start is not its exact rate; expected a number "
-                       f"of seeded episodes")
+    drawn = [name for name, _, _ in config.randomize_parameters]
+    drawn += [f"the start {name}" for name, _, _ in config.start_offsets]
+    if config.latency_range[0] != config.latency_range[1]:
+        drawn.append("the sensor latency")
+    if any(std > 0 for _, std in config.obs_noise):
+        drawn.append("the sensor noise")
+    if drawn:
+        raise CliError(f"{option}: this task also randomises {', '.join(drawn)} per episode, "
+                       f"so one episode from each start is not its exact rate; expected a "
+                       f"number of seeded episodes")
 
 
 def check_evaluation_options(episodes: int, start_jitter: float, workers: int) -> None:

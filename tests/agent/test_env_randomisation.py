@@ -179,9 +179,8 @@ def test_start_pose_and_payload_are_drawn_applied_recorded_and_follow_the_seed()
     env.close()
 
 
-def test_the_motors_torque_limits_are_drawn_per_episode_and_the_gains_are_refused():
-    """The plant's torque limits are tunable and act from the first step; the
-    controller's PID gains are fixed parameters, which a task cannot draw."""
+def test_the_motors_torque_limits_are_drawn_per_episode_and_act_from_the_first_step():
+    """The plant's torque limits are tunable and act from the first step."""
     env = minimal_env(randomize_parameters=(("plant.hip_torque_limit", 5.0, 6.0),
                                             ("plant.knee_torque_limit", 40.0, 45.0)))
     _, info = env.reset(seed=1)
@@ -192,7 +191,29 @@ def test_the_motors_torque_limits_are_drawn_per_episode_and_the_gains_are_refuse
                for leg in ("LF", "RF", "LH", "RH")]
     assert max(applied) == pytest.approx(limits["plant.hip_torque_limit"], rel=1e-12)
     env.close()
+
+
+def test_the_pid_gains_are_drawn_per_episode_and_a_fixed_parameter_is_refused():
+    """The controller's PID gains and saturation are tunable: drawn per episode, they
+    change the torques, and the same seed gives the same episode again."""
+    def first_torques(env, seed):
+        _, info = env.reset(seed=seed)
+        env.step(np.zeros(8))
+        return info.get("randomized"), [env.master.get(f"controller.{leg}.hip.torque")
+                                    for leg in ("LF", "RF", "LH", "RH")]
+
+    drawn = minimal_env(randomize_parameters=(("controller.pid.p", 300.0, 400.0),
+                                              ("controller.pid.torque_limit", 20.0, 30.0)))
+    plain = minimal_env()
+    gains, torques = first_torques(drawn, 2)
+    assert 300.0 <= gains["controller.pid.p"] <= 400.0
+    assert drawn.master.get("controller.pid.p") == gains["controller.pid.p"]
+    assert max(abs(t) for t in torques) <= gains["controller.pid.torque_limit"] + 1e-12
+    assert torques != first_torques(plain, 2)[1]          # the gains act
+    assert first_torques(drawn, 2) == (gains, torques)    # the seed fixes them again
+    drawn.close()
+    plain.close()
     with pytest.raises(ConfigurationError, match=re.escape(
-            "task.randomize_parameters: controller.pid.p is a fixed parameter; expected a "
-            "tunable parameter")):
-        minimal_env(randomize_parameters=(("controller.pid.p", 600.0, 800.0),))
+            "task.randomize_parameters: controller.trajectory.a is a fixed parameter; "
+            "expected a tunable parameter")):
+        minimal_env(randomize_parameters=(("controller.trajectory.a", 0.02, 0.04),))

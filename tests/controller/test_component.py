@@ -127,14 +127,34 @@ def test_parameters_set_as_variables_take_effect_and_are_checked() -> None:
     started(c)
     c.do_step(0.0, H)
     assert c.get("LF.hip.torque") == 0.0
-    with pytest.raises(LifecycleError, match="pid.p"):
-        c.set("pid.p", 1.0)
+    with pytest.raises(LifecycleError, match="trajectory.a"):
+        c.set("trajectory.a", 0.02)            # fixed: only before initialisation
     bad = LaelapsController()
     bad.set("pid.torque_limit", -1.0)
     bad.setup_experiment(0.0)
     bad.enter_initialization_mode()
     with pytest.raises(ConfigurationError, match="torque_limit must be > 0"):
         bad.exit_initialization_mode()
+
+
+def test_the_pid_gains_are_tunable_between_steps_and_a_restore_undoes_them() -> None:
+    """pid.p, pid.i, pid.d and pid.torque_limit change from the next step; a refused value
+    leaves the old one; a snapshot taken before the change brings the old gains back."""
+    c = started()
+    snap = c.get_state()
+    c.do_step(0.0, H)
+    before = c.get("LF.hip.torque")
+    c.set_state(snap)
+    c.set("pid.torque_limit", 1e-3)
+    c.do_step(0.0, H)
+    assert abs(c.get("LF.hip.torque")) <= 1e-3 < abs(before)
+    with pytest.raises(ConfigurationError, match="torque_limit must be > 0"):
+        c.set("pid.torque_limit", -1.0)
+    assert c.get("pid.torque_limit") == 1e-3
+    c.set_state(snap)
+    assert c.get("pid.torque_limit") == 50.0
+    c.do_step(0.0, H)
+    assert c.get("LF.hip.torque") == before
 
 
 def test_step_size_must_be_the_control_period() -> None:

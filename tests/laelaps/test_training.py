@@ -234,6 +234,19 @@ def test_a_randomised_task_records_its_draws_and_refuses_the_every_start_rate(tm
     assert "also randomises plant.knee_torque_limit per episode" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("table, drawn", [
+    ("start_yaw = [-0.05, 0.05]\n", "the start yaw"),
+    ("obs_latency = [0.0, 0.02]\n", "the sensor latency"),
+    ("obs_noise = [0.01, 0, 0, 0, 0, 0, 0, 0]\n", "the sensor noise"),
+])
+def test_a_task_with_start_or_sensor_draws_refuses_the_every_start_rate(tmp_path, capsys,
+                                                                        table, drawn):
+    task = overlay(tmp_path, "[task]\n" + table)
+    assert main(["evaluate", "baseline", task, "--plant", "minimal", "--episodes", "all"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"also randomises {drawn} per episode" in err[0]
+
+
 def test_a_run_keeps_its_set_settings_and_a_resume_must_repeat_them(tmp_path, capsys):
     out = tmp_path / "train"
     base = ["train", *TASK, "--eval-interval", "2", "--serial", "--time-limit", "1",
