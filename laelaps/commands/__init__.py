@@ -18,6 +18,7 @@ from . import (
     replicate,
     report,
     results,
+    robustness,
     run,
     select,
     sweep,
@@ -25,5 +26,5 @@ from . import (
 )
 
 #: Every subcommand module, as ``laelaps --help`` lists them.
-COMMANDS = (run, demo, info, train, evaluate, select, replicate, sweep, results, figures, animate,
-            export_fmu, export_ssp, report)
+COMMANDS = (run, demo, info, train, evaluate, select, replicate, sweep, robustness, results,
+            figures, animate, export_fmu, export_ssp, report)

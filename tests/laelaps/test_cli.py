@@ -214,7 +214,8 @@ def test_every_subcommand_is_a_module_the_entry_point_lists(capsys):
 
     names = [c.NAME for c in commands.COMMANDS]
     assert names == ["run", "demo", "info", "train", "evaluate", "select", "replicate", "sweep",
-                     "results", "figures", "animate", "export-fmu", "export-ssp", "report"]
+                     "robustness", "results", "figures", "animate", "export-fmu", "export-ssp",
+                     "report"]
     for command in commands.COMMANDS:
         assert command.HELP and callable(command.add_arguments) and callable(command.main)
     with pytest.raises(SystemExit) as info:
