@@ -24,8 +24,10 @@ is already running (one of ``laelaps replicate``'s, say) in the same way.
 
 ``plot``: the memory of one or more result files against time, one panel each.
 
-Growth is measured from the first sample (after the first chunk or evaluation: imports,
-compiled kernels and the first allocations are behind it) to the last.
+Growth is measured from the first sample (after the first chunk: imports, compiled
+kernels and the first allocations are behind it) to the last; for a training run, over
+training proper, from the first evaluation (agent step ``eval_interval``) to the last
+step, without the recipe's choice of an actor after it (which builds an env of its own).
 
 Run::
 
@@ -63,6 +65,8 @@ STEP_LENGTH = {"minimal": 0.0065, "exudyn": 0.007}
 0.03 m; 5 mm walks back, 7.5 mm forward, at about 3 cm/s on the minimal plant)."""
 GROUND = 400.0
 """Side of the square of flat ground, m, centred on the start."""
+OBSERVED, ACTIONS = 8, 8
+"""Observed values and actions of the shipped tasks (the replay buffer's widths)."""
 MIN_HEIGHT = 0.3
 """Trunk height below which the trot counts as failed, m."""
 MAX_TILT = 0.5
@@ -163,10 +167,19 @@ def _training_result(run: Path, every: float, samples: list[dict[str, Any]],
     config = json.loads((run / "config.json").read_text()) if (run / "config.json").is_file() \
         else {}
     steps = int(config.get("total_steps") or (samples[-1]["step"] if samples else 0))
-    obs = len(config.get("env", {}).get("observe", [])) or 8
-    return {"kind": "train", "steps": steps, "run": str(run), "sample_every": every,
-            "failure": failure, "samples": samples, "buffer_mib": buffer_mib(obs, 8, steps),
-            "command": command}
+    first_eval = int(config.get("eval_interval") or 0)
+    return {"kind": "train", "steps": steps, "eval_interval": first_eval, "run": str(run),
+            "sample_every": every, "failure": failure, "samples": samples,
+            "buffer_mib": buffer_mib(OBSERVED, ACTIONS, steps), "command": command}
+
+
+def training_window(result: dict[str, Any]) -> list[dict[str, Any]]:
+    """The samples of training proper: from the first evaluation (its env and actor are
+    built by then) until the last step (what follows, the recipe's choice of an actor,
+    builds an env of its own)."""
+    s = result["samples"]
+    window = [x for x in s if result.get("eval_interval", 0) <= x["step"] < result["steps"]]
+    return window or s
 
 
 def train(scenario: Path, steps: int, every: float, out: Path | None) -> dict[str, Any]:
@@ -219,11 +232,16 @@ def table(result: dict[str, Any], max_growth: float) -> tuple[str, bool]:
         ok = ok and math.isclose(s[-1]["sim_time"], result["sim_time"], abs_tol=1e-6)
         ok = ok and g < max_growth
     else:
-        allowed = result["buffer_mib"] + max_growth * s[0]["rss_mib"]
-        grown = s[-1]["rss_mib"] - s[0]["rss_mib"]
+        w = training_window(result)
+        allowed = result["buffer_mib"] + max_growth * w[0]["rss_mib"]
+        grown = w[-1]["rss_mib"] - w[0]["rss_mib"]
         rows.append(("agent steps", s[-1]["step"]))
+        rows.append(("training, steps", f"{w[0]['step']} to {w[-1]['step']}"))
+        rows.append(("training, memory first / last / peak",
+                     f"{w[0]['rss_mib']:.1f} / {w[-1]['rss_mib']:.1f} / "
+                     f"{max(x['rss_mib'] for x in w):.1f} MiB"))
         rows.append(("replay buffer when full", f"{result['buffer_mib']:.1f} MiB"))
-        rows.append(("grown / allowed", f"{grown:.1f} / {allowed:.1f} MiB"))
+        rows.append(("training grown / allowed", f"{grown:.1f} / {allowed:.1f} MiB"))
         ok = ok and grown <= allowed
     width = max(len(str(k)) for k, _ in rows)
     return "\n".join(f"{k:<{width}}  {v}" for k, v in rows), ok
