@@ -27,7 +27,7 @@ from cosim import Causality, ConfigurationError, Master, StepFailed, Variability
 from cosim.scenario import Scenario, ScenarioError, read_scenario
 
 from .resources import scenario_path
-from .task import lateral_offset, slope_distance
+from .task import lateral_offset, path_distance, slope_distance
 
 #: Paper toe numbering 1..4 = RH, RF, LF, LH (diagonal pairs RH+LF and RF+LH).
 TOE_ORDER = ("RH", "RF", "LF", "LH")
@@ -42,6 +42,13 @@ _ANGLES = ("roll", "pitch", "yaw")
 #: the key, its unit and its bound (height >= 0, angles within +-pi/2).
 START_OFFSETS = (("start_height", "m"), ("start_roll", "rad"), ("start_pitch", "rad"),
                  ("start_yaw", "rad"))
+
+#: How a task measures the distance travelled (:attr:`EnvConfig.progress`).
+PROGRESS_KINDS = ("slope", "path")
+#: What ends a task's episode as a success (:attr:`EnvConfig.goal`).
+GOAL_KINDS = ("distance", "end")
+#: The plant terrains that are courses (their task measures progress along the path).
+COURSE_TERRAINS = ("ramps", "steps")
 
 #: The 10 deg up-ramp task, shipped with the project.
 DEFAULT_SCENARIO = scenario_path("ramp_up_10")
@@ -67,7 +74,22 @@ class EnvConfig:
     time_limit : float
         Episode time limit, s; reaching it *truncates* the episode.
     goal_distance : float
-        Distance along the slope that ends the episode as a success, m.
+        Distance along the slope (``progress``) that ends the episode as a success, m
+        (with ``goal = "distance"``).
+    progress : {"slope", "path"}
+        How the distance travelled is measured. ``"slope"`` (default, the paper's):
+        ``|x - x0| / cos(ramp angle)``. ``"path"``: along a course, the length of the
+        ground's path along world x at the start's y from the start x to the present x
+        (the plant's terrain, :meth:`plant.terrain.Terrain.path_length`; negative behind
+        the start). A scenario whose plant walks a course (terrain ``"ramps"`` or
+        ``"steps"``, or a ramp turned by ``ramp_yaw_deg``) sets ``"path"`` unless its
+        ``[task]`` says otherwise.
+    goal : {"distance", "end"}
+        What ends an episode as a success. ``"distance"`` (default): ``goal_distance`` of
+        progress. ``"end"``: the body reaching the world x where the plant's course ends
+        (its last ramp or stair; :meth:`plant.terrain.Terrain.course_end`, at the start's
+        y). A course scenario sets ``"end"`` unless its ``[task]`` gives ``goal`` or
+        ``goal_distance``.
     max_roll, max_pitch, max_yaw : float
         Termination limits, rad; the pitch limit is ``max_pitch + |ramp angle|``.
     max_lateral : float
@@ -128,6 +150,8 @@ class EnvConfig:
     agent_period: float = 1.0
     time_limit: float = 30.0
     goal_distance: float = 3.2
+    progress: str = "slope"
+    goal: str = "distance"
     max_roll: float = 0.3
     max_pitch: float = 0.3
     max_yaw: float = 0.2
@@ -157,6 +181,11 @@ class EnvConfig:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ConfigurationError(f"EnvConfig.{name} must be a number > 0, got {value!r}")
+        for name, allowed in (("progress", PROGRESS_KINDS), ("goal", GOAL_KINDS)):
+            if getattr(self, name) not in allowed:
+                raise ConfigurationError(
+                    f"EnvConfig.{name} must be one of {', '.join(map(repr, allowed))}, "
+                    f"got {getattr(self, name)!r}")
         for name in ("fall_penalty", "w_heading"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -295,6 +324,10 @@ class EnvConfig:
                             else "an array [low, high] of two numbers")
                     raise ScenarioError(path, where, f"got {value!r}, expected {want}")
                 values[key] = tuple(float(v) if kind is float else v for v in value)
+            elif isinstance(default, str):
+                if not isinstance(value, str):
+                    raise ScenarioError(path, where, f"got {value!r}, expected a string")
+                values[key] = value
             elif _is_kind(value, float):
                 values[key] = float(value)
             else:
@@ -331,7 +364,9 @@ class EnvConfig:
         -------
         EnvConfig
             :meth:`from_task` of ``scenario.task``, with ``ramp_angle_deg`` (deg) that
-            of the plant component (:func:`plant_ramp_angle_deg`).
+            of the plant component (:func:`plant_ramp_angle_deg`); on a course
+            (:func:`plant_walks_course`) ``progress = "path"`` and ``goal = "end"``
+            where the table does not set them (or ``goal_distance``).
 
         Raises
         ------
@@ -344,19 +379,26 @@ class EnvConfig:
         except ConfigurationError as exc:
             raise ScenarioError(scenario.path, "task.obs_latency",
                                 str(exc).removeprefix("task.obs_latency: ")) from None
-        return replace(cfg, ramp_angle_deg=plant_ramp_angle_deg(scenario, cfg.plant))
+        course: dict[str, str] = {}
+        if plant_walks_course(scenario, cfg.plant):
+            if "progress" not in scenario.task:
+                course["progress"] = "path"
+            if "goal" not in scenario.task and "goal_distance" not in scenario.task:
+                course["goal"] = "end"
+        return replace(cfg, ramp_angle_deg=plant_ramp_angle_deg(scenario, cfg.plant), **course)
 
 
 #: The :class:`EnvConfig` fields a scenario's ``[task]`` table may set (the ramp angle
 #: comes from the plant, the component names from the scenario itself).
-TASK_KEYS = ("agent_period", "time_limit", "goal_distance", "max_roll", "max_pitch", "max_yaw",
+TASK_KEYS = ("agent_period", "time_limit", "goal_distance", "progress", "goal", "max_roll",
+             "max_pitch", "max_yaw",
              "max_lateral", "w_forward", "w_drift", "w_heading", "fall_penalty", "xc_range",
              "yc_range", "start_jitter", "observe", "randomize_parameters", "obs_noise",
              "obs_latency", "start_height", "start_roll", "start_pitch", "start_yaw")
 #: Task keys read after the others (they depend on ``observe``).
 _SENSOR_KEYS = ("obs_noise", "obs_latency")
 #: Task keys whose refusal by :class:`EnvConfig` names the key itself.
-_OWN_ERROR_KEYS = (*_SENSOR_KEYS, *(name for name, _ in START_OFFSETS))
+_OWN_ERROR_KEYS = (*_SENSOR_KEYS, *(name for name, _ in START_OFFSETS), "progress", "goal")
 
 
 def _sensor_values(task: Mapping[str, object], observe: Sequence[str], path: str | Path
@@ -388,14 +430,52 @@ def _sensor_values(task: Mapping[str, object], observe: Sequence[str], path: str
     return values
 
 
+def _plant_setting(scenario: Scenario, component: str) -> Callable[[str], Any] | None:
+    """``setting(name)``: a plant option of the scenario's component (its ``options``
+    entry, else its ``parameters`` entry, else its class's constructor default; None
+    when none); None when the scenario has no such component."""
+    spec = scenario.components.get(component)
+    if spec is None:
+        return None
+    defaults: dict[str, Any] = {}
+
+    def setting(name: str) -> Any:
+        for table in (spec.options, spec.parameters):
+            if name in table:
+                return table[name]
+        if not defaults and spec.fmu is None:   # imported only when an option is missing
+            defaults.update(_constructor_defaults(spec.type))
+        return defaults.get(name)
+
+    return setting
+
+
+def _number(value: Any) -> float | None:
+    ok = _is_kind(value, float) and math.isfinite(value)
+    return float(value) if ok else None
+
+
+def plant_walks_course(scenario: Scenario, component: str = "plant") -> bool:
+    """Whether a scenario's plant component walks a course: its ``terrain`` is
+    ``"ramps"`` or ``"steps"``, or a ``"ramp"`` turned by a nonzero ``ramp_yaw_deg``
+    (settings as :func:`plant_ramp_angle_deg` reads them)."""
+    setting = _plant_setting(scenario, component)
+    if setting is None:
+        return False
+    terrain = setting("terrain")
+    if terrain in COURSE_TERRAINS:
+        return True
+    return terrain == "ramp" and (_number(setting("ramp_yaw_deg")) or 0.0) != 0.0
+
+
 def plant_ramp_angle_deg(scenario: Scenario, component: str = "plant") -> float:
     """The slope (deg, positive up) a scenario's plant component starts on.
 
     Each setting is the component's scenario ``options`` entry, else its ``parameters``
-    entry, else its class's constructor default. A ``terrain`` of ``"flat"`` is 0; of
-    ``"ramps"``, the first of ``ramp_angles_deg`` (when given); otherwise (``"ramp"``,
-    or no terrain setting, as for an FMU) ``ramp_angle_deg``, or else the first of
-    ``ramp_angles_deg``, or else 0.
+    entry, else its class's constructor default. A ``terrain`` of ``"flat"`` or
+    ``"steps"`` (level treads) is 0; of ``"ramps"``, the first of ``ramp_angles_deg``
+    (when given); otherwise (``"ramp"``, or no terrain setting, as for an FMU)
+    ``ramp_angle_deg``, or else the first of ``ramp_angles_deg``, or else 0.
 
     Parameters
     ----------
@@ -409,33 +489,20 @@ def plant_ramp_angle_deg(scenario: Scenario, component: str = "plant") -> float:
     float
         The angle, deg; 0 for flat ground or a component the scenario does not have.
     """
-    spec = scenario.components.get(component)
-    if spec is None:
+    setting = _plant_setting(scenario, component)
+    if setting is None:
         return 0.0
-    defaults: dict[str, Any] = {}
-
-    def setting(name: str) -> Any:
-        for table in (spec.options, spec.parameters):
-            if name in table:
-                return table[name]
-        if not defaults and spec.fmu is None:   # imported only when an option is missing
-            defaults.update(_constructor_defaults(spec.type))
-        return defaults.get(name)
-
-    def number(value: Any) -> float | None:
-        ok = _is_kind(value, float) and math.isfinite(value)
-        return float(value) if ok else None
 
     def first_of_many() -> float | None:
         angles = setting("ramp_angles_deg")
-        return number(angles[0]) if isinstance(angles, list | tuple) and angles else None
+        return _number(angles[0]) if isinstance(angles, list | tuple) and angles else None
 
     terrain = setting("terrain")
-    if terrain == "flat":
+    if terrain in ("flat", "steps"):
         return 0.0
     if terrain == "ramps" and (angle := first_of_many()) is not None:
         return angle
-    angle = number(setting("ramp_angle_deg"))
+    angle = _number(setting("ramp_angle_deg"))
     if angle is None and terrain != "ramps":
         angle = first_of_many()
     return 0.0 if angle is None else angle
@@ -522,7 +589,8 @@ class LaelapsEnv(gym.Env):
     velocity ``vy`` (m/s); ``config.obs_latency`` delays it and ``config.obs_noise`` adds
     seeded Gaussian noise to it (the limits and the reward use the true state). Action:
     8 values in [-1, 1], ``xc1..xc4, yc1..yc4`` for toes RH, RF, LF, LH.
-    Reward per agent step: ``w_f * d(|x - x0| / cos(ramp)) - w_d * d|y - y0|`` (paper eq. 2),
+    Reward per agent step: ``w_f * d(|x - x0| / cos(ramp)) - w_d * d|y - y0|`` (paper eq. 2;
+    on a course, ``config.progress = "path"``, the progress is the path length instead),
     less ``config.w_heading * d|yaw|`` and, on a step that ends the episode short of the
     goal, ``config.fall_penalty`` (both 0 by default).
     ``terminated`` on a fall, a drift, a plant failure or reaching the goal;
@@ -584,6 +652,8 @@ class LaelapsEnv(gym.Env):
         bound = np.where(self._obs_angles, np.float32(math.pi), big).astype(np.float32)
         self.observation_space = gym.spaces.Box(-bound, bound, dtype=np.float32)
         self._ramp = math.radians(cfg.ramp_angle_deg)
+        self._course = self._course_terrain()
+        self._goal_x = math.inf                          # world x of goal "end", m
         self._pitch_limit = cfg.max_pitch + abs(math.radians(cfg.ramp_angle_deg))
         self._steps_per_action = max(1, round(cfg.agent_period / m.step_size))
         self._start_steps = 0
@@ -603,6 +673,28 @@ class LaelapsEnv(gym.Env):
         self._needs_reset = True
 
     # ------------------------------------------------------------------ helpers
+    def _course_terrain(self) -> Any:
+        """The plant's terrain when the task measures along it (``progress = "path"`` or
+        ``goal = "end"``), else None."""
+        cfg = self.config
+        if cfg.progress != "path" and cfg.goal != "end":
+            return None
+        terrain = getattr(self.master.components[cfg.plant], "terrain", None)
+        if not (callable(getattr(terrain, "path_length", None))
+                and callable(getattr(terrain, "course_end", None))):
+            key = "task.progress" if cfg.progress == "path" else "task.goal"
+            raise ConfigurationError(
+                f"{key}: the plant component {cfg.plant!r} has no terrain to measure along; "
+                f"expected a plant such as plant:LaelapsPlant or plant:MinimalPlant, or "
+                f'progress = "slope" and goal = "distance"')
+        return terrain
+
+    def _distance(self, x: float) -> float:
+        """Progress of the body from the episode's start to world x, m (``progress``)."""
+        if self._course is not None and self.config.progress == "path":
+            return path_distance(self._course, self._x0, x, self._y0)
+        return abs(slope_distance(x - self._x0, self._ramp))
+
     def _check_randomize(self) -> list[tuple[str, float, float]]:
         """The config's randomisation entries, each checked to be a tunable parameter."""
         m = self.master
@@ -746,6 +838,8 @@ class LaelapsEnv(gym.Env):
         self._start_steps = n
         self._episode_start = m.time
         self._x0, self._y0 = self._position()
+        if self._course is not None and self.config.goal == "end":
+            self._goal_x = self._course.course_end(self._y0)
         self._progress, self._drift = 0.0, 0.0
         self._heading = abs(m.get(self._angle_names[2]))
         self._needs_reset = False
@@ -785,7 +879,7 @@ class LaelapsEnv(gym.Env):
             failure = str(exc)
         x, y = self._position()
         roll, pitch, yaw = (m.get(n) for n in self._angle_names)
-        progress = abs(slope_distance(x - self._x0, self._ramp))
+        progress = self._distance(x)
         drift = abs(lateral_offset(y, self._y0))
         heading = abs(yaw)
         reward = (cfg.w_forward * (progress - self._progress) - cfg.w_drift * (drift - self._drift)
@@ -807,7 +901,7 @@ class LaelapsEnv(gym.Env):
             reason = "yaw"
         elif drift > cfg.max_lateral:
             reason = "lateral drift"
-        elif progress >= cfg.goal_distance:
+        elif (x >= self._goal_x) if cfg.goal == "end" else (progress >= cfg.goal_distance):
             reason = "goal"
         terminated = reason is not None
         if terminated and reason != "goal":

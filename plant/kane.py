@@ -250,6 +250,53 @@ def contact(toe_world, toe_vel, toe_omega, tx, tz, half_width, radius, k, c, mu,
 
 
 @njit(cache=True)
+def _turn_rows(a, c, s, origin):
+    """Rows of world points (origin: their turn's centre on world x, m) or vectors
+    (origin nan) turned about the vertical by the angle of cosine c and sine s."""
+    out = a.copy()
+    for i in range(a.shape[0]):
+        x = a[i, 0] - origin if math.isfinite(origin) else a[i, 0]
+        out[i, 0] = c * x - s * a[i, 1]
+        out[i, 1] = s * x + c * a[i, 1]
+        if math.isfinite(origin):
+            out[i, 0] += origin
+    return out
+
+
+@njit(cache=True)
+def terrain_contact(toe_world, toe_vel, toe_omega, terrain, model):
+    """:func:`contact` on the terrain of ``model``: on a turned terrain (a heading, a
+    nonzero ``terrain_sin``) the toes go into the profile's frame (s along the heading,
+    across, z) about (``terrain_origin``, 0), and the forces, normals and matrices come
+    back to the world's."""
+    s = model[32]
+    if s == 0.0:
+        return contact(toe_world, toe_vel, toe_omega, terrain[0], terrain[1], model[1],
+                       model[2], model[3], model[4], model[5], model[6], model[30])
+    c, origin = model[31], model[33]
+    F, Fn, gaps, normals, C, K = contact(
+        _turn_rows(toe_world, c, -s, origin), _turn_rows(toe_vel, c, -s, np.nan),
+        _turn_rows(toe_omega, c, -s, np.nan), terrain[0], terrain[1], model[1], model[2],
+        model[3], model[4], model[5], model[6], model[30])
+    turn = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    for i in range(NL):
+        C[i] = _mm(turn, _mm(C[i], turn.T.copy()))
+        K[i] = _mm(turn, _mm(K[i], turn.T.copy()))
+    return (_turn_rows(F, c, s, np.nan), Fn, gaps, _turn_rows(normals, c, s, np.nan), C, K)
+
+
+@njit(cache=True)
+def terrain_distance(point, terrain, model):
+    """Signed distance (m) of a world point from the terrain of ``model`` (as
+    :func:`terrain_closest`, in the profile's frame on a turned terrain)."""
+    px = point[0]
+    s = model[32]
+    if s != 0.0:
+        px = model[33] + (point[0] - model[33]) * model[31] + point[1] * s
+    return terrain_closest(px, point[2], terrain[0], terrain[1])[0]
+
+
+@njit(cache=True)
 def contact_point_jacobian(G, Gw, n, radius):
     """Velocity Jacobian of the contact point, ``G + radius [n]x Gw`` (3 x nd).
 
@@ -479,6 +526,7 @@ MODEL = {name: slice(a, b) for name, a, b in (
     ("mu", 5, 6), ("zone", 6, 7), ("knee_offset", 7, 8), ("motor_limits", 8, 9),
     ("speed_band", 9, 10), ("torque_limit", 10, 18), ("speed_limit", 18, 26),
     ("trunk_com", 26, 29), ("coordinates_per_leg", 29, 30), ("rolling_toes", 30, 31),
+    ("terrain_cos", 31, 32), ("terrain_sin", 32, 33), ("terrain_origin", 33, 34),
     ("hips", 36, 48),
     ("tendon_tibia_point", 96, 98), ("ankle", 98, 100), ("tendon_foot_point", 100, 102),
     ("foot_angle", 102, 103), ("tendon_free_length", 103, 104), ("tendon_k", 104, 105),
@@ -646,9 +694,8 @@ def advance(state, torque, h, substeps, model, chain, terrain):
                 A[o + 2, o + 2] += h * c_t + h * h * k_t
                 Q[o + 2] -= h * k_t * u[o + 2]
         toe_world, toe_vel, toe_omega, G, Gw = _toes(p, R, u, S, Jq, wq, nc, model[30])
-        F, Fn, gaps, normals, C, K = contact(toe_world, toe_vel, toe_omega, terrain[0],
-                                             terrain[1], model[1], model[2], model[3],
-                                             model[4], model[5], model[6], model[30])
+        F, Fn, gaps, normals, C, K = terrain_contact(toe_world, toe_vel, toe_omega, terrain,
+                                                     model)
         rhs = h * Q
         for leg in range(NL):
             if Fn[leg] <= 0.0:
@@ -685,8 +732,7 @@ def outputs(state, model, chain, terrain, torque, out):
     S, Jq, wq, a_bias, omega, alpha_bias, angle = kinematics(R, q, u, chain, nc)
     rows = chain.shape[0]
     toe_world, toe_vel, toe_omega, G, Gw = _toes(p, R, u, S, Jq, wq, nc, model[30])
-    Fn, gaps = contact(toe_world, toe_vel, toe_omega, terrain[0], terrain[1], model[1],
-                       model[2], model[3], model[4], model[5], model[6], model[30])[1:3]
+    Fn, gaps = terrain_contact(toe_world, toe_vel, toe_omega, terrain, model)[1:3]
     for leg in range(NL):
         o = OUT_PER_LEG * leg
         j = nc * leg
@@ -714,7 +760,7 @@ def outputs(state, model, chain, terrain, torque, out):
     out[b + 12:b + 20] = torque
     out[b + 20:b + 24] = gaps
     body = p - _mv(R, model[26:29])          # the body's reference point (world)
-    out[b + 24] = terrain_closest(body[0], body[2], terrain[0], terrain[1])[0]
+    out[b + 24] = terrain_distance(body, terrain, model)
     return 0
 
 

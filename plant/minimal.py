@@ -40,7 +40,7 @@ from .leg_math import (
     turned_attitude,
 )
 from .options import robot_options, with_torque_limits
-from .terrain import Terrain, make_terrain
+from .terrain import RAMP_WIDTH, Terrain, make_terrain
 from .variables import (
     body_variables,
     checked_payload,
@@ -199,9 +199,10 @@ class MinimalPlant(Component):
 
     Parameters
     ----------
-    terrain : {"flat", "ramp", "ramps"} or Terrain
+    terrain : {"flat", "ramp", "ramps", "steps"} or Terrain
         As :class:`plant.LaelapsPlant`.
-    ramp_angle_deg, ramp_angles_deg, ramp_start :
+    ramp_angle_deg, ramp_angles_deg, ramp_start, platform_length, ramp_yaw_deg, \
+ramp_width, step_height, step_length, step_count :
         As :class:`plant.LaelapsPlant`.
     reduced : bool
         True (default): femur and tibia per leg, the foot fused (9 bodies, 14
@@ -263,6 +264,9 @@ class MinimalPlant(Component):
 
     def __init__(self, *, terrain: str | Terrain = "flat", ramp_angle_deg: float = 10.0,
                  ramp_angles_deg: Sequence[float] | None = None, ramp_start: float = 0.6,
+                 platform_length: float = 1.0, ramp_yaw_deg: float = 0.0,
+                 ramp_width: float = RAMP_WIDTH, step_height: float = 0.03,
+                 step_length: float = 0.3, step_count: int = 5,
                  reduced: bool = True, friction: float | None = None,
                  contact_stiffness: float | None = None, contact_damping: float | None = None,
                  friction_zone: float | None = None, rolling_toes: bool = False,
@@ -290,7 +294,9 @@ class MinimalPlant(Component):
         self.stop_stiffness = float(stop_stiffness)
         self.terrain_kind = terrain if isinstance(terrain, str) else "custom"
         self.terrain = terrain if isinstance(terrain, Terrain) else make_terrain(
-            str(terrain), float(ramp_angle_deg), ramp_angles_deg, float(ramp_start))
+            str(terrain), float(ramp_angle_deg), ramp_angles_deg, float(ramp_start),
+            platform_length=platform_length, ramp_yaw_deg=ramp_yaw_deg, ramp_width=ramp_width,
+            step_height=step_height, step_length=step_length, step_count=step_count)
         self.motor_limits = bool(motor_limits)
         self.rotor_inertia = bool(rotor_inertia)
         self.internal_step = float(internal_step)
@@ -349,6 +355,10 @@ class MinimalPlant(Component):
         model[m["mu"]] = self.friction
         model[m["zone"]] = self.friction_zone
         model[m["rolling_toes"]] = 1.0 if self.rolling_toes else 0.0
+        if self.terrain.turned:
+            model[m["terrain_cos"]] = math.cos(self.terrain.heading)
+            model[m["terrain_sin"]] = math.sin(self.terrain.heading)
+            model[m["terrain_origin"]] = self.terrain.origin
         model[m["knee_offset"]] = self._offset
         model[m["motor_limits"]] = 1.0 if self.motor_limits else 0.0
         model[m["speed_band"]] = ap.speed_band
@@ -372,13 +382,11 @@ class MinimalPlant(Component):
         self._model = model
         self._terrain_xz = np.array([self.terrain.x, self.terrain.z], dtype=float)
         x0 = self.start_x
-        slope = self.terrain.slope(x0)
         _, y = leg_forward_kinematics(self.start_hip, self.start_knee, lp)
         height = -y + lp.toe_radius + self.start_height
         base_pos = (np.array([x0, 0.0, self.terrain.height(x0)])
                     + self.terrain.normal(x0) * height)
-        R0 = np.array([[math.cos(slope), 0.0, -math.sin(slope)], [0.0, 1.0, 0.0],
-                       [math.sin(slope), 0.0, math.cos(slope)]])
+        R0 = self.terrain.surface_rotation(x0)
         angles = np.tile([self.start_hip, self.start_knee - self._offset, 0.0][:nc], n)
         nq = n * nc
         initial = np.zeros(kane.state_size(nc))
@@ -564,7 +572,7 @@ class MinimalPlant(Component):
         contact = 0.0
         for pw in self.toe_positions().values():
             gap = self.terrain.closest(pw)[0] - r
-            if gap < 0.0 and abs(pw[1]) <= 0.5 * self.terrain.width:
+            if gap < 0.0 and self.terrain.within(pw):
                 contact += 0.5 * self.contact_stiffness * gap * gap
         tendon = 0.0
         if not self.reduced:

@@ -21,7 +21,7 @@ from .leg import LegHandles, LegOptions, build_leg, rot_link
 from .leg_math import check_pose_offset, tendon_energy, touchdown_shift, turned_attitude
 from .options import robot_options, with_torque_limits
 from .readout import BodyFrames
-from .terrain import Terrain, make_terrain
+from .terrain import RAMP_WIDTH, Terrain, make_terrain
 from .variables import (
     body_variables,
     checked_payload,
@@ -59,6 +59,9 @@ class ExudynLegged(Component):
 
     def __init__(self, *, terrain: str | Terrain = "flat", ramp_angle_deg: float = 10.0,
                  ramp_angles_deg: Sequence[float] | None = None, ramp_start: float = 0.6,
+                 platform_length: float = 1.0, ramp_yaw_deg: float = 0.0,
+                 ramp_width: float = RAMP_WIDTH, step_height: float = 0.03,
+                 step_length: float = 0.3, step_count: int = 5,
                  reduced: bool = False, friction: float | None = None,
                  contact_stiffness: float | None = None, contact_damping: float | None = None,
                  friction_zone: float | None = None, spring_damping: float = 100.0,
@@ -91,7 +94,9 @@ class ExudynLegged(Component):
             spring_damping=spring_damping, spring_preload=spring_preload,
             stop_stiffness=stop_stiffness, start_height=start_height, gravity=gravity)
         self.terrain = terrain if isinstance(terrain, Terrain) else make_terrain(
-            str(terrain), float(ramp_angle_deg), ramp_angles_deg, float(ramp_start))
+            str(terrain), float(ramp_angle_deg), ramp_angles_deg, float(ramp_start),
+            platform_length=platform_length, ramp_yaw_deg=ramp_yaw_deg, ramp_width=ramp_width,
+            step_height=step_height, step_length=step_length, step_count=step_count)
         self.leg_options = LegOptions(reduced=bool(reduced), spring_damping=float(spring_damping),
                                       spring_preload=float(spring_preload),
                                       stop_stiffness=float(stop_stiffness),
@@ -331,7 +336,7 @@ class ExudynLegged(Component):
             if gap < 0.0:
                 w_t, a = W[t[i]], arm[i]
                 vel = V[t[i]] + cross(w_t, a)
-                rate = float(vel @ terrain.normal(float(toe[i, 0])))
+                rate = float(vel @ terrain.contact_normal(toe[i]))
                 v[ref] = max(0.0, -k * gap - c * rate)
             else:
                 v[ref] = 0.0
@@ -532,15 +537,32 @@ class LaelapsPlant(ExudynLegged):
 
     Parameters
     ----------
-    terrain : {"flat", "ramp", "ramps"} or Terrain
-        Flat ground; a start platform, one ramp and a top platform; or a ramp sequence.
+    terrain : {"flat", "ramp", "ramps", "steps"} or Terrain
+        Flat ground; a start platform, one ramp and a top platform; a ramp sequence; or
+        a start platform, a flight of stairs and a top platform (:mod:`plant.terrain`).
     ramp_angle_deg : float
         Slope of the ramp, deg (+ climbs, - descends). Default 10.
     ramp_angles_deg : sequence of float, optional
         Slopes of a ramp sequence (terrain "ramps"), deg.
     ramp_start : float
-        World x at which the (first) ramp begins, m. Default 0.6 (the robot's body
-        starts at x = 0, its front toes at x = 0.3).
+        World x at which the (first) ramp or stair begins, m. Default 0.6 (the robot's
+        body starts at x = 0, its front toes at x = 0.3).
+    platform_length : float
+        Flat stretch between the ramps of a sequence, m, >= 0 (0: the slope changes
+        from one ramp's to the next's). Default 1.
+    ramp_yaw_deg : float
+        Turn of the ramp, ramps or stairs about the vertical through (ramp_start, 0),
+        deg, within +-60: walking along +x the robot meets a slope whose fall line is at
+        this angle to its path (a side slope). Default 0.
+    ramp_width : float
+        Width of the ramp, ramps or stairs course, m. Default 1.524.
+    step_height : float
+        Rise of each stair (terrain "steps"), m, nonzero, within +-0.1 (negative: down).
+        Default 0.03.
+    step_length : float
+        Tread of each stair along x, m, >= 0.05. Default 0.3.
+    step_count : int
+        Number of stairs, 1 .. 50. Default 5.
     reduced : bool
         False: the full mechanism (21 bodies). True: the reduced plant (9 bodies:
         massless parallelogram, foot fused to the tibia).
@@ -626,11 +648,9 @@ class LaelapsPlant(ExudynLegged):
                                                         inertiaTensorAtCOM=True)
         # stand parallel to the ground under the start point (level on the platforms)
         x0 = self.start_x
-        a = self.terrain.slope(x0)
         ground = np.array([x0, 0.0, self.terrain.height(x0)])
         base_pos = ground + self.terrain.normal(x0) * self._start_height()
-        base_rot = np.array([[math.cos(a), 0.0, -math.sin(a)], [0.0, 1.0, 0.0],
-                             [math.sin(a), 0.0, math.cos(a)]])
+        base_rot = self.terrain.surface_rotation(x0)
         self._com_local = inertia.COM()
         self.trunk = self.mbs.CreateRigidBody(inertia=inertia, referencePosition=base_pos,
                                               referenceRotationMatrix=base_rot,
