@@ -89,8 +89,9 @@ def ramp_angle_rad(scenario: Scenario, component: str, master: Master | None = N
     Each setting is taken from the component's scenario ``options``, else its
     ``parameters``, else the constructor's default (with ``master``, from the built
     component's class). The angle is ``ramp_angle_deg`` (else an attribute of that
-    name on the built component), except that a ``terrain`` of ``"flat"`` has no ramp
-    and a list ``ramp_angles_deg`` (several slopes) has no single angle.
+    name on the built component), except that a ``terrain`` of ``"flat"`` has no ramp,
+    and a list ``ramp_angles_deg`` (several slopes), a ``"steps"`` terrain and a ramp
+    turned about the vertical (``ramp_yaw_deg`` not 0) have no single angle along x.
     """
     spec = scenario.components.get(component)
     built = master.components.get(component) if master is not None else None
@@ -103,7 +104,8 @@ def ramp_angle_rad(scenario: Scenario, component: str, master: Master | None = N
             return spec.parameters[name]
         return defaults.get(name)
 
-    if setting("terrain") == "flat" or setting(RAMP_ANGLES_KEY):
+    if setting("terrain") in ("flat", "steps") or setting(RAMP_ANGLES_KEY) \
+            or setting("ramp_yaw_deg"):
         return None
     value = setting(RAMP_ANGLE_KEY)
     if value is None and built is not None:

@@ -6,6 +6,7 @@ import datetime as dt
 import math
 import os
 import stat
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -96,6 +97,14 @@ def test_ramp_angle_from_options_parameters_or_attribute(tmp_path):
     assert ramp_angle_rad(master.scenario, "plant", master) is None
     master.components["plant"].ramp_angle_deg = -15.0
     assert ramp_angle_rad(master.scenario, "plant", master) == pytest.approx(-math.pi / 12)
+
+
+@pytest.mark.parametrize("course", ["course_steps", "course_side_slope", "course_10_to_15"])
+def test_a_course_has_no_single_ramp_angle(course):
+    """Steps, a turned ramp and a sequence of ramps: the run's distance is then the
+    straight displacement, not dx / cos of one angle."""
+    sc = read_scenario(Path(__file__).resolve().parents[2] / "scenarios" / f"{course}.toml")
+    assert ramp_angle_rad(sc, "plant") is None
 
 
 @pytest.mark.parametrize("options, degrees", [
