@@ -574,7 +574,9 @@ def _terrain_of(scenario: Any, component: str) -> Terrain:
     """The terrain ``component``'s options in ``scenario`` build (as the plants do)."""
     spec = scenario.components.get(component)
     options = dict(spec.options) if spec is not None else {}
-    kwargs = {k: options[k] for k in ("ramp_angle_deg", "ramp_angles_deg", "ramp_start")
+    kwargs = {k: options[k] for k in ("ramp_angle_deg", "ramp_angles_deg", "ramp_start",
+                                      "platform_length", "ramp_yaw_deg", "ramp_width",
+                                      "step_height", "step_length", "step_count")
               if options.get(k) is not None}
     return make_terrain(str(options.get("terrain", "flat")), **kwargs)
 
