@@ -122,8 +122,9 @@ def heat_maps(result: dict[str, Any], folder: Path) -> list[Path]:
                 label = "largest drift of the ends, m"
             for j, line in enumerate(text):
                 for i, value in enumerate(line):
+                    light = grid[j][i] >= 0.6 if kind == "success" else grid[j][i] < 0.1
                     ax.text(i, j, value, ha="center", va="center", fontsize=8,
-                            color="grey" if value == "-" else "white")
+                            color="grey" if value == "-" else "black" if light else "white")
             ax.set_xticks(range(len(xs)), [f"{v:g}" for v in xs])
             ax.set_yticks(range(len(ys)), [f"{v:g}" for v in ys])
             ax.set_xlabel(LABELS[a])
