@@ -179,3 +179,18 @@ def add_policy_task_arguments(parser: argparse.ArgumentParser) -> None:
                         help="seeded random start, 0..S s of neutral trotting before each "
                              "episode (default 0.21 s, one gait cycle; 0: identical starts)")
 
+
+def add_backend_options(parser: argparse.ArgumentParser) -> None:
+    """``--workers``, ``--ray``, ``--out`` and ``--no-progress`` of the commands that run
+    many seeded episodes as one job list (``laelaps sweep``, ``laelaps robustness``)."""
+    parser.add_argument("--workers", type=int, default=1, metavar="N",
+                        help="processes of the local pool, or CPUs of the local Ray "
+                             "cluster (default 1); the tables are the same for any number")
+    parser.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                        help="run the episodes as Ray tasks: on a local cluster started "
+                             "for the run (--ray alone), or on the cluster at ADDRESS "
+                             "(--ray=auto, --ray=ray://host:10001); needs pip install .[ray]")
+    parser.add_argument("--out", metavar="DIR", default="runs",
+                        help="folder that receives the result folder (default: runs/)")
+    parser.add_argument("--no-progress", action="store_true",
+                        help="no progress on stderr")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..options import add_policy_task_arguments, add_settings_option
+from ..options import add_backend_options, add_policy_task_arguments, add_settings_option
 
 NAME = "robustness"
 HELP = "a policy over slope, payload and friction: success and drift heat maps"
@@ -20,14 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="episodes of each cell (default 5)")
     parser.add_argument("--seed", type=int, default=1000,
                         help="seed of each cell's first episode (default 1000)")
-    parser.add_argument("--workers", type=int, default=1, metavar="N",
-                        help="processes of the local pool, or CPUs of the local Ray cluster "
-                             "(default 1); the tables are the same for any number")
-    parser.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
-                        help="run the episodes as Ray tasks (as laelaps sweep --ray)")
-    parser.add_argument("--out", metavar="DIR", default="runs",
-                        help="folder that receives the result folder (default: runs/)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress on stderr")
+    add_backend_options(parser)
     add_settings_option(parser)
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..options import add_policy_task_arguments, add_settings_option
+from ..options import add_backend_options, add_policy_task_arguments, add_settings_option
 
 NAME = "sweep"
 HELP = "evaluate a policy on every combination of parameter grids"
@@ -21,17 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="episodes of each combination (default 10)")
     parser.add_argument("--seed", type=int, default=1000,
                         help="seed of each combination's first episode (default 1000)")
-    parser.add_argument("--workers", type=int, default=1, metavar="N",
-                        help="processes of the local pool, or CPUs of the local Ray "
-                             "cluster (default 1); the table is the same for any number")
-    parser.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
-                        help="run the episodes as Ray tasks: on a local cluster started "
-                             "for the run (--ray alone), or on the cluster at ADDRESS "
-                             "(--ray=auto, --ray=ray://host:10001); needs pip install .[ray]")
-    parser.add_argument("--out", metavar="DIR", default="runs",
-                        help="folder that receives the result folder (default: runs/)")
-    parser.add_argument("--no-progress", action="store_true",
-                        help="no progress on stderr")
+    add_backend_options(parser)
     add_settings_option(parser)
 
 
