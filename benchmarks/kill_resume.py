@@ -49,6 +49,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 LAELAPS = [sys.executable, "-m", "laelaps"]
+WALL_COLUMNS = ("steps_per_s", "wall_s")
+"""Columns of ``progress.csv`` that depend on wall-clock time (left out of comparisons)."""
 
 
 @dataclass
@@ -121,7 +123,7 @@ def first_difference(a: Path, b: Path) -> tuple[int | None, bool]:
     Returns
     -------
     tuple of (int or None, bool)
-        The step of the first ``progress.csv`` row that differs (``steps_per_s``, a
+        The step of the first ``progress.csv`` row that differs (:data:`WALL_COLUMNS`, a
         wall time, aside; None when the logs are equal), and whether the checkpoints'
         actor, critic and their targets are equal bit for bit.
     """
@@ -135,7 +137,7 @@ def first_difference(a: Path, b: Path) -> tuple[int | None, bool]:
                     for n in ("actor", "critic", "actor_target", "critic_target"))
 
     def rows(run: Path) -> list[dict[str, str]]:
-        return [{k: v for k, v in r.items() if k != "steps_per_s"} for r in read_rows(run)]
+        return [{k: v for k, v in r.items() if k not in WALL_COLUMNS} for r in read_rows(run)]
 
     ra, rb = rows(a), rows(b)
     for x, y in zip(ra, rb, strict=False):
@@ -293,7 +295,7 @@ def main(argv: list[str] | None = None) -> int:
             break
         at_step = max(logged, start_step)
         if logged >= 0:
-            log = [{k: v for k, v in r.items() if k != "steps_per_s"} for r in read_rows(run)]
+            log = [{k: v for k, v in r.items() if k not in WALL_COLUMNS} for r in read_rows(run)]
             earlier = logs.get(start_step)
             if earlier is not None:      # a second attempt from the same checkpoint
                 n = min(len(earlier), len(log)) - 1      # the last row may be cut short
