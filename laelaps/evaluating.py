@@ -109,6 +109,7 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int | str, s
     def keep(record: dict[str, Any]) -> None:
         write_atomic(folder / f"episode-{record['seed']}.json",
                      json.dumps(record, indent=2) + "\n")
+        done[record["seed"]] = record
         tick(record)
 
     what = f"evaluate {scenario.name}" + (f" ({len(done)} done)" if done else "")
@@ -117,7 +118,7 @@ def run_evaluation(policy_name: str, scenario_path: Path, episodes: int | str, s
             evaluate_policy(env_fn, policy_name, [seeds[k] for k in todo], folder,
                             None if starts is None else [starts[k] for k in todo],
                             workers, keep)
-    report = summarize([done[s] if s in done else _read_record(folder, s) for s in seeds])
+    report = summarize([done[s] for s in seeds])
     report.update(policy=label, policy_label=label, scenario=str(scenario_path.resolve()),
                   settings=dict(env_fn.settings), overlays=list(env_fn.overlays),
                   time_limit=env_fn.config.time_limit,
