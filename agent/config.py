@@ -16,6 +16,7 @@ from cosim.errors import ConfigurationError
 
 NOISE_KINDS = ("ou", "gaussian")
 WARMUP_ACTIONS = ("policy", "uniform")
+COLLECTOR_BACKENDS = ("process", "ray")
 
 
 @dataclass(frozen=True)
@@ -182,6 +183,18 @@ class TrainConfig:
         with ``init_policy``: the critic and its target from the checkpoint, the actor
         and its target from the policy (refine a chosen actor of a run with that run's
         trained critic).
+    collectors : int
+        Environments stepped together to collect experience (default 1). With 2 or more
+        they run in other processes (``collector_backend``) while the learner's gradient
+        updates run here; every transition is stored and gets ``ddpg.updates_per_step``
+        updates, as with one. A run then ends at the first multiple of ``collectors``
+        at or past ``total_steps``, and a resume starts fresh episodes.
+    collector_backend : {"process", "ray"}
+        Where the collectors run: spawned local processes (gymnasium's
+        ``AsyncVectorEnv``) or Ray actors.
+    ray_address : str or None
+        The Ray cluster the collectors join (``auto``, ``ray://host:10001``); None
+        starts a local one for the run.
     ddpg : DDPGConfig
         The algorithm's settings (the paper's defaults).
     """
@@ -197,12 +210,20 @@ class TrainConfig:
     keep_actors: bool = False
     init_policy: str | None = None
     init_checkpoint: str | None = None
+    collectors: int = 1
+    collector_backend: str = "process"
+    ray_address: str | None = None
     ddpg: DDPGConfig = field(default_factory=DDPGConfig)
 
     def __post_init__(self) -> None:
         if isinstance(self.ddpg, dict):
             object.__setattr__(self, "ddpg", DDPGConfig.from_dict(self.ddpg))
-        for name in ("total_steps", "eval_interval", "eval_episodes"):
+        if self.collector_backend not in COLLECTOR_BACKENDS:
+            raise ConfigurationError(
+                f"TrainConfig.collector_backend must be one of {COLLECTOR_BACKENDS}, got "
+                f"{self.collector_backend!r}"
+            )
+        for name in ("total_steps", "eval_interval", "eval_episodes", "collectors"):
             if int(getattr(self, name)) < 1:
                 raise ConfigurationError(
                     f"TrainConfig.{name} must be >= 1, got {getattr(self, name)}"

@@ -217,31 +217,52 @@ class DDPG:
         self.actor_opt = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr)
         self.rng = np.random.Generator(np.random.PCG64(cfg.seed))
-        noise_cls = OUNoise if cfg.noise == "ou" else GaussianNoise
-        self.noise = noise_cls(act_dim, self.rng, cfg.ou_theta, cfg.ou_sigma, cfg.ou_mu,
-                               cfg.ou_dt)
+        #: One exploration-noise process per collecting environment (see use_collectors).
+        self.noises = [self._new_noise()]
         self.buffer = ReplayBuffer(cfg.buffer_size, obs_dim, act_dim)
         self.updates = 0
 
+    def _new_noise(self) -> OUNoise:
+        cfg = self.config
+        noise_cls = OUNoise if cfg.noise == "ou" else GaussianNoise
+        return noise_cls(self.act_dim, self.rng, cfg.ou_theta, cfg.ou_sigma, cfg.ou_mu,
+                         cfg.ou_dt)
+
+    @property
+    def noise(self) -> OUNoise:
+        """The exploration noise of the first (or only) collecting environment."""
+        return self.noises[0]
+
+    def use_collectors(self, n: int) -> None:
+        """Keep one noise process per environment of ``n`` stepped together.
+
+        Each environment's episodes get their own temporally correlated noise; new
+        processes start at the mean and draw from the agent's one random stream.
+        """
+        while len(self.noises) < n:
+            self.noises.append(self._new_noise())
+        del self.noises[n:]
+
     # -------------------------------------------------------------- acting
     @torch.no_grad()
-    def act(self, obs: np.ndarray, explore: bool = False) -> np.ndarray:
+    def act(self, obs: np.ndarray, explore: bool = False, collector: int = 0) -> np.ndarray:
         """Action in [-1, 1] for one observation.
 
-        ``explore=True`` adds the exploration noise (or, during the warm-up with
-        ``warmup_actions="uniform"``, draws a uniform action) and clips to [-1, 1].
+        ``explore=True`` adds the exploration noise of environment ``collector`` (or,
+        during the warm-up with ``warmup_actions="uniform"``, draws a uniform action) and
+        clips to [-1, 1].
         """
         obs = np.asarray(obs, dtype=np.float32).reshape(self.obs_dim)
         if explore and self.config.warmup_actions == "uniform" and not self.ready:
             return self.rng.uniform(-1.0, 1.0, self.act_dim).astype(np.float32)
         action = self.actor(torch.from_numpy(obs)).numpy().astype(np.float64)
         if explore:
-            action = action + self.noise.sample()
+            action = action + self.noises[collector].sample()
         return np.clip(action, -1.0, 1.0).astype(np.float32)
 
-    def begin_episode(self) -> None:
-        """Reset the exploration noise at the start of an episode."""
-        self.noise.reset()
+    def begin_episode(self, collector: int = 0) -> None:
+        """Reset the exploration noise of environment ``collector`` at its episode's start."""
+        self.noises[collector].reset()
 
     def observe(self, obs: np.ndarray, action: np.ndarray, reward: float,
                 next_obs: np.ndarray, terminated: bool) -> None:
@@ -327,6 +348,7 @@ class DDPG:
             "critic_target": self.critic_target.state_dict(),
             "actor_opt": self.actor_opt.state_dict(), "critic_opt": self.critic_opt.state_dict(),
             "buffer": self.buffer.state_dict(), "noise": self.noise.state_dict(),
+            "more_noises": [n.state_dict() for n in self.noises[1:]],
             "rng": self.rng.bit_generator.state, "updates": self.updates,
         })
 
@@ -343,5 +365,9 @@ class DDPG:
         self.critic_opt.load_state_dict(state["critic_opt"])
         self.buffer.load_state_dict(state["buffer"])
         self.noise.load_state_dict(state["noise"])
+        more = state.get("more_noises", [])
+        self.use_collectors(1 + len(more))
+        for noise, saved in zip(self.noises[1:], more, strict=True):
+            noise.load_state_dict(saved)
         self.rng.bit_generator.state = state["rng"]
         self.updates = int(state["updates"])

@@ -12,19 +12,20 @@ answers one evaluation job at a time over a pipe. Weights travel as numpy arrays
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import pickle
 import signal
 import time
 import traceback
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import torch
 
-from cosim.errors import CosimError
+from cosim.errors import ConfigurationError, CosimError
 
 from .ddpg import Actor
 
@@ -98,6 +99,82 @@ def map_in_processes(fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]], wo
             if on_result is not None:
                 on_result(results[futures[future]])
     return results
+
+
+def import_ray() -> Any:
+    """The ``ray`` module; a one-line ConfigurationError when Ray is not installed."""
+    try:
+        import ray
+    except ImportError:
+        raise ConfigurationError(
+            "--ray needs Ray, which is not installed: pip install .[ray]") from None
+    return ray
+
+
+@contextlib.contextmanager
+def ray_session(workers: int, address: str | None = None) -> Iterator[Any]:
+    """Ray, initialised for the work inside the ``with`` block.
+
+    Parameters
+    ----------
+    workers : int
+        CPUs of the local cluster started for the block (``address`` None).
+    address : str, optional
+        A running cluster to join (``ray.init(address=...)``, e.g. ``auto`` or
+        ``ray://host:10001``); its nodes must have this project installed.
+
+    Yields
+    ------
+    module
+        ``ray``. A cluster this call started is shut down at the block's end; one that
+        was already initialised is left as it was.
+    """
+    ray = import_ray()
+    started = not ray.is_initialized()
+    if started:
+        kwargs: dict[str, Any] = ({"address": address} if address else
+                                  {"num_cpus": workers, "include_dashboard": False})
+        ray.init(**kwargs, logging_level="error", log_to_driver=False)
+    try:
+        yield ray
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def ray_map(fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]], workers: int,
+            address: str | None = None,
+            on_result: Callable[[Any], None] | None = None) -> list[Any]:
+    """``[fn(*job) for job in jobs]`` as Ray remote tasks, in the jobs' order.
+
+    :func:`map_in_processes` on a Ray cluster (:func:`ray_session`'s ``workers`` and
+    ``address``). ``fn`` must be a module-level function (the workers import it by name);
+    a task's exception is raised here.
+    """
+    with ray_session(workers, address) as ray:
+        task = ray.remote(num_cpus=1)(fn)
+        refs = [task.remote(*job) for job in jobs]
+        index = {ref: k for k, ref in enumerate(refs)}
+        results: list[Any] = [None] * len(refs)
+        pending = list(refs)
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for ref in done:
+                results[index[ref]] = ray_get(ray, ref)
+                if on_result is not None:
+                    on_result(results[index[ref]])
+        return results
+
+
+def ray_get(ray: Any, ref: Any) -> Any:
+    """``ray.get(ref)``, raising a failed task's own exception rather than Ray's wrapper."""
+    try:
+        return ray.get(ref)
+    except ray.exceptions.RayTaskError as exc:
+        cause = getattr(exc, "cause", None)
+        if isinstance(cause, Exception):
+            raise cause from None
+        raise
 
 
 def run_episodes(env: Any, policy: Callable[[np.ndarray], np.ndarray], seeds: Sequence[int],

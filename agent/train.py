@@ -7,7 +7,10 @@ action range is wrapped in :class:`UnitActions`, which maps [-1, 1] linearly ont
 (Pendulum's torque in [-2, 2] N.m, for instance).
 
 Per agent step: noisy action (clipped) -> ``env.step`` -> store the transition
-(``terminated`` kept apart from ``truncated``) -> one gradient step once warmed up. Every
+(``terminated`` kept apart from ``truncated``) -> one gradient step once warmed up.
+With ``collectors = n >= 2`` (:mod:`agent.collectors`) ``n`` envs in other processes or
+Ray actors step at once, each with its own noise process, while the ``n`` gradient steps
+of the previous ``n`` transitions run here; an agent step is one transition, whichever. Every
 ``eval_interval`` steps the current actor is evaluated on ``eval_episodes``
 deterministic episodes (fixed seeds, a separate env; in a second process when
 ``parallel_eval``), the best and the latest actor are exported and a checkpoint is
@@ -51,6 +54,7 @@ from .checkpoint import (
     load_policy,
     save_checkpoint,
 )
+from .collectors import Collectors, OneEnv, make_collectors
 from .config import TrainConfig
 from .ddpg import DDPG
 from .logging import RunLogger
@@ -71,7 +75,8 @@ EnvFactory = Callable[[], gym.Env]
 #: exploration for the rest of a run; the noise process keeps its state).
 RESUMABLE_CHANGES = frozenset({"total_steps", "parallel_eval", "progress", "tensorboard",
                                "save_env_state", "keep_actors", "ddpg.ou_sigma",
-                               "init_policy", "init_checkpoint"})  # unused on resume
+                               "init_policy", "init_checkpoint",  # unused on resume
+                               "collectors", "collector_backend", "ray_address"})
 
 
 @dataclass
@@ -296,13 +301,22 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
     seen = {} if names is None else {"observation": list(names)}
     agent = DDPG(obs_dim, act_dim, config.ddpg)
     loop = _Loop()
+    n = config.collectors
     if payload is None:
         if config.init_checkpoint is not None:
             start_from_checkpoint(agent, Path(config.init_checkpoint), names)
         if config.init_policy is not None:   # over the checkpoint's actor, if both
             start_from_policy(agent, Path(config.init_policy), names)
-        obs, _ = env.reset(seed=config.ddpg.seed)
-        agent.begin_episode()
+        agent.use_collectors(n)
+        if n == 1:
+            collector: Collectors = OneEnv(env)
+        else:
+            env.close()
+            collector = make_collectors(env_fn, n, config.collector_backend,
+                                        config.ray_address)
+        obs = collector.reset(seed=config.ddpg.seed)
+        for i in range(n):
+            agent.begin_episode(i)
     else:
         check_compatible(ckpt_path, payload["agent"], obs_dim, act_dim, config.ddpg.hidden)
         _check_resumable(ckpt_path, payload["config"], config)
@@ -311,7 +325,8 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
                   f"({payload['config']['ddpg']['ou_sigma']} before)", file=sys.stderr)
         agent.load_state_dict(payload["agent"])
         loop = _Loop(**payload["loop"])
-        env, obs = _restore_env(payload, env, loop, agent, config)
+        agent.use_collectors(n)
+        collector, obs = _restore_collectors(payload, env, env_fn, loop, agent, config)
         _set_rng_states(payload["rng"])
         best = out / BEST_ACTOR_NAME
         if best.exists():  # a parallel evaluation may have finished after the checkpoint
@@ -361,45 +376,65 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
             pending_actors.pop(res.step, None)
             bar.update(loop.step, force=True, eval=reward)
 
-    pending_actors: dict[int, Any] = {}
-    taken_at: dict[int, float] = {}       # training wall time when each evaluated actor was taken
-    try:
-        while loop.step < config.total_steps:
-            action = agent.act(obs, explore=True)
-            next_obs, reward, terminated, truncated, _ = env.step(action)
-            agent.observe(obs, action, reward, next_obs, terminated)
+    def learn(transitions: int) -> None:
+        nonlocal sums, n_updates
+        for _ in range(transitions):
             stats = agent.step()
             if stats is not None:
                 sums += (stats["critic_loss"], stats["actor_loss"], stats["q_mean"])
                 n_updates += 1
-            loop.step += 1
-            window_steps += 1
-            loop.episode_reward += float(reward)
-            loop.episode_length += 1
-            if terminated or truncated:
-                loop.episode += 1
-                logger.log(loop.step, episode=loop.episode,
-                           episode_reward=loop.episode_reward, **window())
-                bar.update(loop.step, ep_reward=loop.episode_reward)
-                loop.episode_reward, loop.episode_length = 0.0, 0
-                obs, _ = env.reset()
-                agent.begin_episode()
-            else:
-                obs = next_obs
-            if loop.step % config.eval_interval == 0 or loop.step == config.total_steps:
+
+    pending_actors: dict[int, Any] = {}
+    taken_at: dict[int, float] = {}       # training wall time when each evaluated actor was taken
+    ep_rewards = [loop.episode_reward] + [0.0] * (n - 1)
+    ep_lengths = [loop.episode_length] + [0] * (n - 1)
+    try:
+        while loop.step < config.total_steps:
+            actions = np.stack([agent.act(obs[i], explore=True, collector=i)
+                                for i in range(n)])
+            collector.step_async(actions)
+            if n > 1:
+                learn(n)          # while the collectors step
+            got = collector.step_wait()
+            for i in range(n):
+                agent.observe(obs[i], actions[i], got.rewards[i], got.next_obs[i],
+                              got.terminated[i])
+            if n == 1:
+                learn(1)
+            before = loop.step
+            loop.step += n
+            window_steps += n
+            ended = got.terminated | got.truncated
+            row = window() if ended.any() else {}      # one window for the step's episodes
+            for i in range(n):
+                ep_rewards[i] += float(got.rewards[i])
+                ep_lengths[i] += 1
+                if ended[i]:
+                    loop.episode += 1
+                    logger.log(loop.step, episode=loop.episode,
+                               episode_reward=ep_rewards[i], **row)
+                    bar.update(loop.step, ep_reward=ep_rewards[i])
+                    ep_rewards[i], ep_lengths[i] = 0.0, 0
+                    agent.begin_episode(i)
+            obs = got.obs
+            if (loop.step // config.eval_interval > before // config.eval_interval
+                    or loop.step >= config.total_steps):
                 pending_actors[loop.step] = _actor_copy(agent)
                 taken_at[loop.step] = wall_before + time.perf_counter() - t_start
                 if config.keep_actors:
                     export_policy(agent.actor, out / SNAPSHOT_ACTOR_NAME.format(step=loop.step),
                                   {"step": loop.step, **seen})
                 evaluator.submit(loop.step, actor_weights(agent.actor))
-                loop.obs = np.asarray(obs, dtype=np.float64).tolist()
+                loop.obs = np.asarray(obs[0], dtype=np.float64).tolist()
+                loop.episode_reward, loop.episode_length = ep_rewards[0], ep_lengths[0]
                 loop.wall_s = wall_before + time.perf_counter() - t_start
-                _checkpoint(ckpt_path, agent, loop, config, env, out, seen)
+                _checkpoint(ckpt_path, agent, loop, config,
+                            collector.env if isinstance(collector, OneEnv) else None, out, seen)
             on_evaluations(evaluator.poll())
             bar.update(loop.step)
         on_evaluations(evaluator.drain())
     finally:
+        collector.close()
         evaluator.close()
         logger.close()
         bar.close()
@@ -413,27 +448,35 @@ def _actor_copy(agent: DDPG) -> Any:
     return copy.deepcopy(agent.actor)
 
 
-def _restore_env(payload: dict[str, Any], env: gym.Env, loop: _Loop, agent: DDPG,
-                 config: TrainConfig) -> tuple[gym.Env, np.ndarray]:
-    """The env and observation to continue from, as the checkpoint allows."""
-    if isinstance(payload.get("env"), bytes):
+def _restore_collectors(payload: dict[str, Any], env: gym.Env, env_fn: EnvFactory,
+                        loop: _Loop, agent: DDPG, config: TrainConfig
+                        ) -> tuple[Collectors, np.ndarray]:
+    """The collectors and observations to continue from, as the checkpoint allows."""
+    n = config.collectors
+    if n == 1 and isinstance(payload.get("env"), bytes):
         env.close()
-        return pickle.loads(payload["env"]), np.asarray(loop.obs, dtype=np.float32)
-    # Not picklable: start a fresh episode, seeded from the run's seed and step, then
-    # continue the env's saved random stream where it can be restored.
-    obs, _ = env.reset(seed=config.ddpg.seed * 1_000_003 + loop.step)
+        return OneEnv(pickle.loads(payload["env"])), np.asarray(loop.obs, np.float32)[None]
+    # Not picklable, or several collectors: start fresh episodes, seeded from the run's
+    # seed and step, then continue the env's saved random stream where it can be restored.
+    if n == 1:
+        collector: Collectors = OneEnv(env)
+    else:
+        env.close()
+        collector = make_collectors(env_fn, n, config.collector_backend, config.ray_address)
+    obs = collector.reset(seed=config.ddpg.seed * 1_000_003 + loop.step)
     state = payload.get("env_rng")
     gen = getattr(env.unwrapped, "_np_random", None)
-    if state is not None and isinstance(gen, np.random.Generator):
+    if n == 1 and state is not None and isinstance(gen, np.random.Generator):
         gen.bit_generator.state = state
-    agent.begin_episode()
+    for i in range(n):
+        agent.begin_episode(i)
     loop.episode_reward, loop.episode_length = 0.0, 0
-    return env, obs
+    return collector, obs
 
 
-def _checkpoint(path: Path, agent: DDPG, loop: _Loop, config: TrainConfig, env: gym.Env,
-                out: Path, metadata: dict[str, Any]) -> None:
-    env_blob = _env_blob(env) if config.save_env_state else None
+def _checkpoint(path: Path, agent: DDPG, loop: _Loop, config: TrainConfig,
+                env: gym.Env | None, out: Path, metadata: dict[str, Any]) -> None:
+    env_blob = _env_blob(env) if config.save_env_state and env is not None else None
     payload = {
         "kind": "ddpg-training",
         "agent": agent.state_dict(),
@@ -441,7 +484,7 @@ def _checkpoint(path: Path, agent: DDPG, loop: _Loop, config: TrainConfig, env: 
         "config": config.to_dict(),
         "rng": _rng_states(),
         "env": env_blob,
-        "env_rng": _env_rng_state(env),
+        "env_rng": None if env is None else _env_rng_state(env),
         **metadata,  # what the networks observe, for runs that start from this one
     }
     save_checkpoint(path, payload)

@@ -5,9 +5,9 @@ it (``plant.friction``, ``controller.pid.d``), or ``slope`` (the plant's
 ``ramp_angle_deg``) or ``seed`` (the first episode seed). Every combination of the grids
 is one evaluation of the same number of seeded episodes; all the episodes of all the
 combinations form one job list, run here, over a local process pool
-(:func:`agent.parallel.map_in_processes`) or as Ray tasks (:func:`ray_map`). An episode
-depends on its seed and its settings alone, so the table is the same for any back-end
-and any number of workers.
+(:func:`agent.parallel.map_in_processes`) or as Ray tasks
+(:func:`agent.parallel.ray_map`). An episode depends on its seed and its settings alone,
+so the table is the same for any back-end and any number of workers.
 
 The result folder (``OUT/sweep-<scenario>-<time>``) receives ``sweep.csv`` and
 ``sweep.json`` (one row per combination) and the plots (:func:`sweep_plots`).
@@ -21,7 +21,7 @@ import io
 import itertools
 import json
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -117,69 +117,6 @@ def combinations(grids: Sequence[Grid]) -> list[dict[str, Any]]:
 
 
 # ---------------------------------------------------------------------- episodes
-def import_ray() -> Any:
-    """The ``ray`` module; a one-line CliError when Ray is not installed."""
-    try:
-        import ray
-    except ImportError:
-        raise CliError("--ray needs Ray, which is not installed: pip install .[ray]") from None
-    return ray
-
-
-def ray_map(fn: Callable[..., Any], jobs: Sequence[tuple[Any, ...]], workers: int,
-            address: str | None = None,
-            on_result: Callable[[Any], None] | None = None) -> list[Any]:
-    """``[fn(*job) for job in jobs]`` as Ray remote tasks, in the jobs' order.
-
-    Parameters
-    ----------
-    fn : callable
-        A module-level function (the workers import it by name).
-    jobs : sequence of tuple
-        Its arguments, one tuple a task.
-    workers : int
-        CPUs of the local cluster started for the run (``address`` None).
-    address : str, optional
-        A running cluster to join (``ray.init(address=...)``, e.g. ``auto`` or
-        ``ray://host:10001``); its nodes must have this project installed.
-    on_result : callable, optional
-        Called with each result as it finishes.
-
-    Raises
-    ------
-    CliError
-        Ray is not installed.
-    """
-    ray = import_ray()
-    started = not ray.is_initialized()
-    if started:
-        kwargs: dict[str, Any] = ({"address": address} if address else
-                                  {"num_cpus": workers, "include_dashboard": False})
-        ray.init(**kwargs, logging_level="error", log_to_driver=False)
-    try:
-        task = ray.remote(num_cpus=1)(fn)
-        refs = [task.remote(*job) for job in jobs]
-        index = {ref: k for k, ref in enumerate(refs)}
-        results: list[Any] = [None] * len(refs)
-        pending = list(refs)
-        while pending:
-            done, pending = ray.wait(pending, num_returns=1)
-            for ref in done:
-                try:
-                    results[index[ref]] = ray.get(ref)
-                except ray.exceptions.RayTaskError as exc:
-                    cause = getattr(exc, "cause", None)
-                    if isinstance(cause, Exception):
-                        raise cause from None
-                    raise
-                if on_result is not None:
-                    on_result(results[index[ref]])
-        return results
-    finally:
-        if started:
-            ray.shutdown()
-
-
 # ---------------------------------------------------------------------- rows
 def sweep_row(values: dict[str, Any], episodes: Sequence[dict[str, Any]]) -> dict[str, Any]:
     """A table row: the grid values, then the :data:`STAT_COLUMNS` of the episodes.
@@ -251,7 +188,7 @@ def run_sweep(policy: str, scenario_path: Path, grids: Sequence[Grid], episodes:
         episode_job,
         policy_label,
     )
-    from agent.parallel import map_in_processes
+    from agent.parallel import import_ray, map_in_processes, ray_map
     from agent.progress import episode_progress
 
     from .tasks import check_evaluation_options, scenario_env

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Callable
 from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
@@ -99,7 +100,7 @@ def train_command(args: argparse.Namespace) -> int:
                                                              recipe.eval_interval),
                      parallel_eval=not args.serial and bool(own("parallel_eval")),
                      init_policy=args.init_policy, init_checkpoint=args.init_checkpoint,
-                     ddpg=ddpg_config)
+                     **_collector_settings(args, own), ddpg=ddpg_config)
     if scenario.train and not args.no_recipe:
         plant = args.plant or recipe.plant or "the file's own"
         print(f"recipe of {path}: {describe_recipe(recipe, config, select, plant)}")
@@ -112,6 +113,8 @@ def train_command(args: argparse.Namespace) -> int:
         refine = None
     if args.refine_steps is not None and args.refine_steps < 1:
         raise CliError(f"--refine-steps must be >= 1, got {args.refine_steps}")
+    if learner != "ddpg" and config.collectors > 1:
+        raise CliError(f"--collectors: the {learner} learner collects with one environment")
     if learner != "ddpg" and (args.init_policy or args.init_checkpoint):
         raise CliError(f"--init-policy and --init-checkpoint start our DDPG's networks; "
                        f"the {learner} learner starts from scratch")
@@ -274,6 +277,27 @@ def _check_run_settings(out: Path, settings: dict[str, Any], resume: bool) -> No
         return              # train() refuses the folder without --resume
     out.mkdir(parents=True, exist_ok=True)
     write_atomic(record, json.dumps(settings, indent=2) + "\n")
+
+
+def _collector_settings(args: argparse.Namespace, own: Callable[[str], Any]
+                        ) -> dict[str, Any]:
+    """TrainConfig's collector fields from ``--collectors`` and ``--ray`` (else the run's)."""
+    collectors = args.collectors if args.collectors is not None else int(own("collectors"))
+    if collectors < 1:
+        raise CliError(f"--collectors must be >= 1, got {collectors}")
+    if args.ray is not None:
+        if collectors < 2:
+            raise CliError("--ray runs the collectors as Ray actors: give --collectors 2 or "
+                           "more")
+        from agent.parallel import import_ray
+
+        import_ray()       # a one-line error now, not after the run has started
+        return {"collectors": collectors, "collector_backend": "ray",
+                "ray_address": None if args.ray == "local" else args.ray}
+    if args.collectors is None:      # the run's own back-end on a resume
+        return {"collectors": collectors, "collector_backend": own("collector_backend"),
+                "ray_address": own("ray_address")}
+    return {"collectors": collectors, "collector_backend": "process", "ray_address": None}
 
 
 def _new_run_folder(name: str) -> Path:

@@ -65,6 +65,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "[train.refine] table's)")
     parser.add_argument("--no-refine", action="store_true",
                         help="stop after the recipe's first stage and its choice")
+    parser.add_argument("--collectors", type=int, default=None, metavar="N",
+                        help="environments stepped at once, in other processes, while the "
+                             "learner updates here (default 1; with --resume: the run's own "
+                             "unless given)")
+    parser.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                        help="run the collectors as Ray actors: on a local cluster started "
+                             "for the run (--ray alone), or on the cluster at ADDRESS "
+                             "(--ray=auto, --ray=ray://host:10001); needs pip install .[ray]")
     add_ddpg_options(parser)
     add_settings_option(parser)
 
