@@ -166,6 +166,9 @@ def test_train_takes_replay_and_update_settings_and_keeps_them_on_resume(tmp_pat
     (["--hidden", "64", "0"], "--hidden must be two positive layer sizes"),
     (["--resume"], "--resume: give the run folder to continue with --out RUN"),
     (["--init-checkpoint", "no/such"], "--init-checkpoint: no checkpoint file or run folder"),
+    (["--collectors", "0"], "--collectors must be >= 1, got 0"),
+    (["--ray"], "--ray runs the collectors as Ray actors: give --collectors 2 or more"),
+    (["--learner", "td3", "--collectors", "2"], "the td3 learner collects with one env"),
 ])
 def test_bad_refine_options_are_one_line_errors(tmp_path, capsys, args, match):
     out = [] if args == ["--resume"] else ["--out", str(tmp_path / "x")]
