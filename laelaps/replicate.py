@@ -35,7 +35,7 @@ from typing import Any
 from cosim.files import write_atomic
 
 from .options import CliError, preset_overlay
-from .recipe import POLICY_NAME
+from .recipe import POLICY_NAME, REFINE_DIR
 
 TASK_PLANT = "task"
 """The name in ``--plants`` of the scenario file's own plant."""
@@ -128,9 +128,30 @@ def run_row(run: Path, plants: list[str], drift_limit: float, threshold: float
                    train_wall=float(curve["wall_s"][-1]) if len(curve["wall_s"]) else None)
     times = _read_json(run / TIMES_NAME)
     row["recipe_wall"] = float(sum(times)) if times else None
-    selection = _read_json(run / "selection.json")
+    # the choice that made policy.pt: a refinement stage's, else the first stage's
+    selection = _read_json(run / REFINE_DIR / "selection.json") or _read_json(
+        run / "selection.json")
     row["chosen_step"] = selection["ranking"][0]["step"] if selection else None
+    if selection:
+        first = selection["ranking"][0]
+        row["selection"] = {"seeds": selection.get("seeds"),
+                            "rank_by": selection.get("rank_by", "on-target"),
+                            **{k: first[k] for k in ("on_target", "successes", "episodes",
+                                                     "mean_distance")}}
     return row
+
+
+def best_run(rows: list[dict[str, Any]]) -> str | None:
+    """The run whose chosen policy ranks first on the selection seeds (never the
+    held-out ones): the recipe's ranking (:func:`laelaps.selection.rank_key`) across runs;
+    the lower seed on a tie. None when no run has a choice."""
+    from .selection import rank_key
+
+    chosen = [r for r in rows if r.get("selection")]
+    if not chosen:
+        return None
+    return max(chosen, key=lambda r: rank_key(r["selection"], r["selection"]["rank_by"])
+               )["run"]
 
 
 def summarize_replicates(out: Path, scenarios: list[Path], plants: list[str], runs: int,
@@ -158,6 +179,7 @@ def summarize_replicates(out: Path, scenarios: list[Path], plants: list[str], ru
         figures["reached_threshold"] = len(steps)
         figures["median_steps_to_threshold"] = median(steps) if steps else None
         figures["median_wall_to_threshold"] = median(walls) if walls else None
+        figures["best_on_selection"] = best_run(rows)
         tasks[scenario.stem] = figures
         curves[scenario.stem] = [read_evaluation_curve(f / "progress.csv") for f in folders
                                  if (f / "progress.csv").is_file()]
@@ -214,6 +236,16 @@ def markdown(summary: dict[str, Any]) -> str:
                      f"{figures['reached_threshold']} of {len(figures['rows'])} runs; median "
                      f"{figures['median_steps_to_threshold'] or '-'} agent steps, "
                      + ("-" if med is None else f"{med / 60:.1f} min") + " of training")
+        best = next((r for r in figures["rows"] if r["run"] == figures.get("best_on_selection")),
+                    None)
+        if best is not None:
+            sel = best["selection"]
+            seeds = sel.get("seeds") or []
+            where = f"seeds {seeds[0]}-{seeds[-1]}" if seeds else "the selection seeds"
+            lines.append(f"- best on the selection {where}: {best['run']} ("
+                         f"{sel['on_target']} of {sel['episodes']} ends within "
+                         f"{summary['drift_limit']} m, {sel['successes']} ends), the one "
+                         f"to ship")
         lines.append("")
     for p, f in summary["overall"].items():
         runs = ", ".join(f"{n} {t}" for t, n in f["runs"].items())

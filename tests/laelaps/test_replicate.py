@@ -54,6 +54,13 @@ def test_the_summary_of_made_up_runs(tmp_path):
         rows = ["step,episode,episode_reward,eval_reward,critic_loss,actor_loss,q_mean,"
                 "steps_per_s,wall_s", f"500,3,,{k - 1.5},,,,,60", f"1000,5,,{k + 0.5},,,,,120"]
         (run / "progress.csv").write_text("\n".join(rows) + "\n")
+        # the choice on the selection seeds: seed 3 ranks first (7 on target; seed 5 ties
+        # it on target and loses on ends), whatever the held-out counts say
+        on_target, ends = {3: (7, 10), 5: (7, 9)}.get(k, (k, 10))
+        choice = {"step": 1000, "on_target": on_target, "successes": ends, "episodes": 10,
+                  "mean_distance": 3.3}
+        (run / "selection.json").write_text(json.dumps(
+            {"seeds": list(range(100, 110)), "rank_by": "on-target", "ranking": [choice]}))
     summary = summarize_replicates(tmp_path, [tmp_path / "ramp_up_10.toml"], ["task"], 5,
                                    0.05, 3.0, 18)
     figures = summary["tasks"]["ramp_up_10"]
@@ -65,5 +72,19 @@ def test_the_summary_of_made_up_runs(tmp_path):
     assert [r["wall_to_threshold"] for r in rows] == [None, None, 120, 120, 60]
     assert rows[4]["task"]["max_drift"] == 0.05 and rows[4]["task"]["within_drift"] == 20
     assert figures["median_steps_to_threshold"] == 1000
+    assert figures["best_on_selection"] == "seed-3"
     text = markdown(summary)
-    assert "| seed-4 | - | 10/20 / 10, 0.040 | 1000 | 2.0 | - |" in text
+    assert "| seed-4 | 1000 | 10/20 / 10, 0.040 | 1000 | 2.0 | - |" in text
+    assert ("best on the selection seeds 100-109: seed-3 (7 of 10 ends within 0.05 m, 10 "
+            "ends), the one to ship") in text
+    # a refinement stage's choice is the one that made policy.pt
+    refine = task / "seed-4" / "refine"
+    refine.mkdir()
+    (refine / "selection.json").write_text(json.dumps(
+        {"seeds": list(range(100, 110)), "rank_by": "on-target",
+         "ranking": [{"step": 250, "on_target": 9, "successes": 10, "episodes": 10,
+                      "mean_distance": 3.4}]}))
+    summary = summarize_replicates(tmp_path, [tmp_path / "ramp_up_10.toml"], ["task"], 5,
+                                   0.05, 3.0, 18)
+    assert summary["tasks"]["ramp_up_10"]["best_on_selection"] == "seed-4"
+    assert summary["tasks"]["ramp_up_10"]["rows"][3]["chosen_step"] == 250
