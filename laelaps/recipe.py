@@ -58,8 +58,11 @@ from .options import CliError
 
 RECIPE_KEYS = ("learner", "plant", "controller", "steps", "eval_interval", "set", "task",
                "ddpg", "select", "refine")
-REFINE_KEYS = ("steps", "eval_interval", "set", "task", "ddpg", "select")
+REFINE_KEYS = ("steps", "eval_interval", "set", "task", "ddpg", "select", "critic")
 """The keys of ``[train.refine]``: a stage on the first one's plant, learner and seed."""
+REFINE_CRITICS = ("fresh", "first-stage")
+"""``[train.refine] critic``: the stage's critic starts afresh, or from the first
+stage's trained critic and targets (its checkpoint, ``--init-checkpoint``)."""
 LEARNERS = ("ddpg", "td3", "sac")
 """Our DDPG, and Stable-Baselines3's TD3 and SAC (:mod:`agent.sb3_learner`) on the same
 settings where they have them."""
@@ -113,6 +116,7 @@ class Recipe:
     ddpg: dict[str, Any] = field(default_factory=dict)
     select: Selection | None = None
     refine: Recipe | None = None
+    critic: str = "fresh"
 
     @classmethod
     def from_table(cls, table: dict[str, Any], where: str, prefix: str = "") -> Recipe:
@@ -137,6 +141,8 @@ class Recipe:
                 fail(key, f"one of the keys {', '.join(allowed)}", key)
         if prefix and "steps" not in table:
             fail("steps", "the refinement stage's agent steps (a whole number >= 1)", None)
+        if table.get("critic", "fresh") not in REFINE_CRITICS:
+            fail("critic", " or ".join(f'"{c}"' for c in REFINE_CRITICS), table["critic"])
         if table.get("learner", "ddpg") not in LEARNERS:
             fail("learner", f"one of {', '.join(LEARNERS)}", table["learner"])
         for key in ("plant", "controller"):
@@ -178,4 +184,5 @@ class Recipe:
         return cls(table.get("learner", "ddpg"), table.get("plant"), table.get("controller"),
                    table.get("steps"),
                    table.get("eval_interval"), dict(table.get("set", {})),
-                   dict(table.get("task", {})), dict(table.get("ddpg", {})), select, refine)
+                   dict(table.get("task", {})), dict(table.get("ddpg", {})), select, refine,
+                   table.get("critic", "fresh"))

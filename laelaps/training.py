@@ -169,10 +169,12 @@ def refine_stage(args: argparse.Namespace, path: Path, recipe: Recipe, refine: R
                      or refine.steps,
                      eval_interval=own.get("eval_interval") or refine.eval_interval
                      or first.eval_interval,
-                     keep_actors=True, init_policy=str(start), init_checkpoint=None,
+                     keep_actors=True, init_policy=str(start),
+                     init_checkpoint=str(out) if refine.critic == "first-stage" else None,
                      ddpg=DDPGConfig(**ddpg))
     _check_run_settings(folder, stage_settings, resume)
-    words = [f"{config.total_steps} steps from {start.name}"]
+    words = [f"{config.total_steps} steps from {start.name}"
+             + (" and the first stage's critic" if refine.critic == "first-stage" else "")]
     words += [f"task {k} = {v}" for k, v in refine.task.items()]
     words += [f"{k} = {v}" for k, v in {**refine.settings, **refine.ddpg}.items()]
     print(f"refinement stage: {', '.join(words)}")

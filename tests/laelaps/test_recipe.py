@@ -167,3 +167,43 @@ def test_no_recipe_trains_on_the_files_own_task_with_the_papers_settings(tmp_pat
     config = json.loads((out / "config.json").read_text())
     assert not config["keep_actors"] and not (out / POLICY_NAME).exists()
     assert config["ddpg"]["tau"] == 0.001
+
+
+def test_a_refinement_stage_may_start_from_the_first_stages_critic(tmp_path, capsys):
+    """critic = "first-stage": the stage's critic and targets are the first stage's
+    trained ones (the first stage takes gradient steps, the stage none within its
+    warm-up, so they stay equal), where the default starts a fresh critic; a value other
+    than the two is a one-line error."""
+    import torch
+
+    from agent.checkpoint import load_checkpoint
+
+    def recipe(critic: str) -> str:
+        return (f'extends = "{ROOT / "scenarios" / "ramp_up_10.toml"}"\n'
+                "[train]\nsteps = 6\neval_interval = 3\n"
+                "[train.ddpg]\nbuffer_size = 600\nwarmup = 2\nbatch_size = 2\n"
+                "[train.select]\nlast = 1\nepisodes = 1\nseed = 7\n"
+                f'[train.refine]\nsteps = 2\ncritic = "{critic}"\n'
+                "[train.refine.ddpg]\nwarmup = 100\n")
+
+    same = {}
+    for critic in ("first-stage", "fresh"):
+        task = tmp_path / f"{critic}.toml"
+        task.write_text(recipe(critic))
+        out = tmp_path / critic
+        assert main(["train", str(task), "--time-limit", "1", "--serial", "--out",
+                     str(out)]) == 0
+        printed = capsys.readouterr().out
+        assert ("and the first stage's critic" in printed) == (critic == "first-stage")
+        config = json.loads((out / "refine" / "config.json").read_text())
+        assert config["init_checkpoint"] == (str(out) if critic == "first-stage" else None)
+        first, second = (load_checkpoint(p / "checkpoint.pt")["agent"]
+                         for p in (out, out / "refine"))
+        same[critic] = all(torch.equal(first[net][k], second[net][k])
+                           for net in ("critic", "critic_target") for k in first[net])
+    assert same == {"first-stage": True, "fresh": False}
+    bad = tmp_path / "bad.toml"
+    bad.write_text(recipe("old"))
+    assert main(["train", str(bad), "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and '[train] refine.critic: got \'old\', expected "fresh" or' in err[0]
