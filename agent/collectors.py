@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing as mp
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -32,10 +32,7 @@ import numpy as np
 from cosim.errors import ConfigurationError
 
 from .config import COLLECTOR_BACKENDS
-from .parallel import ray_get, ray_session
-
-EnvFactory = Callable[[], gym.Env]
-
+from .parallel import EnvFactory, ray_get, ray_session
 
 
 @dataclass

@@ -308,12 +308,7 @@ def train(env_fn: EnvFactory, config: TrainConfig | None = None,
         if config.init_policy is not None:   # over the checkpoint's actor, if both
             start_from_policy(agent, Path(config.init_policy), names)
         agent.use_collectors(n)
-        if n == 1:
-            collector: Collectors = OneEnv(env)
-        else:
-            env.close()
-            collector = make_collectors(env_fn, n, config.collector_backend,
-                                        config.ray_address)
+        collector = _collectors(env, env_fn, config)
         obs = collector.reset(seed=config.ddpg.seed)
         for i in range(n):
             agent.begin_episode(i)
@@ -448,6 +443,16 @@ def _actor_copy(agent: DDPG) -> Any:
     return copy.deepcopy(agent.actor)
 
 
+def _collectors(env: gym.Env, env_fn: EnvFactory, config: TrainConfig) -> Collectors:
+    """The run's collectors: ``env`` itself for one, else ``collectors`` new envs from
+    ``env_fn`` on the configured back-end (``env``, built for the sizes, is closed)."""
+    if config.collectors == 1:
+        return OneEnv(env)
+    env.close()
+    return make_collectors(env_fn, config.collectors, config.collector_backend,
+                           config.ray_address)
+
+
 def _restore_collectors(payload: dict[str, Any], env: gym.Env, env_fn: EnvFactory,
                         loop: _Loop, agent: DDPG, config: TrainConfig
                         ) -> tuple[Collectors, np.ndarray]:
@@ -458,11 +463,7 @@ def _restore_collectors(payload: dict[str, Any], env: gym.Env, env_fn: EnvFactor
         return OneEnv(pickle.loads(payload["env"])), np.asarray(loop.obs, np.float32)[None]
     # Not picklable, or several collectors: start fresh episodes, seeded from the run's
     # seed and step, then continue the env's saved random stream where it can be restored.
-    if n == 1:
-        collector: Collectors = OneEnv(env)
-    else:
-        env.close()
-        collector = make_collectors(env_fn, n, config.collector_backend, config.ray_address)
+    collector = _collectors(env, env_fn, config)
     obs = collector.reset(seed=config.ddpg.seed * 1_000_003 + loop.step)
     state = payload.get("env_rng")
     gen = getattr(env.unwrapped, "_np_random", None)
