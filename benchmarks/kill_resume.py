@@ -205,7 +205,8 @@ def command(args: argparse.Namespace, run: Path, resume: bool) -> list[str]:
     """The ``laelaps train`` command line of one attempt."""
     line = [*LAELAPS, "train", args.scenario, "--plant", "minimal", "--steps",
             str(args.steps), "--eval-interval", str(args.eval_interval), "--serial",
-            "--time-limit", str(args.time_limit), *args.extra.split(), "--out", str(run)]
+            "--time-limit", str(args.time_limit), "--no-refine", *args.extra.split(),
+            "--out", str(run)]
     return [*line, "--resume"] if resume else line
 
 

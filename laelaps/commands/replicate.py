@@ -46,6 +46,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        help="episode time limit, s, in training and evaluation")
     smoke.add_argument("--select-episodes", type=int, default=None, metavar="N",
                        help="episodes per actor of the recipe's choice")
+    smoke.add_argument("--refine-steps", type=int, default=None, metavar="N",
+                       help="agent steps of the recipe's refinement stage")
 
 
 def main(args: argparse.Namespace) -> int:

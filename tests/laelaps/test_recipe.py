@@ -23,6 +23,12 @@ def test_the_shipped_tasks_carry_the_recipe():
     assert up.task["fall_penalty"] == 1.0
     assert up.select == Selection(last=6, episodes=10, seed=100)
     assert not set(up.select.seeds()) & set(range(1000, 1020))   # apart from the reported
+    refine = up.refine       # the drift stage, from the first stage's choice and critic
+    assert refine.critic == "first-stage" and refine.steps == 2_500
+    assert refine.task == {"w_drift": 10.0}
+    assert refine.ddpg == {"actor_delay": 500, "ou_sigma": 0.1}
+    assert refine.select == Selection(last=6, episodes=20, seed=100)
+    assert not set(refine.select.seeds()) & set(range(1000, 1020))
 
 
 @pytest.mark.parametrize("table, match", [
@@ -70,6 +76,7 @@ def test_train_runs_the_recipe_and_a_flag_wins(tmp_path, capsys):
                     "[train.select]\nlast = 2\nepisodes = 1\nseed = 7\n")
     out = tmp_path / "run"
     assert main(["train", str(task), "--steps", "4", "--time-limit", "1", "--serial",
+                 "--no-refine",
                  "--seed", "3", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "recipe of" in printed and "plant minimal" in printed
@@ -105,7 +112,9 @@ def test_a_refinement_stage_starts_from_the_first_choice_and_ships_its_own(tmp_p
                  "--seed", "3", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "then a refinement stage of 500 steps" in printed
-    assert "refinement stage: 3 steps from stage-1.pt, task w_drift = 9.0" in printed
+    # critic = "first-stage" comes with the shipped task this file extends
+    assert ("refinement stage: 3 steps from stage-1.pt and the first stage's critic, task "
+            "w_drift = 9.0") in printed
     first = json.loads((out / "selection.json").read_text())
     assert (out / "stage-1.pt").read_bytes() == Path(first["ranking"][0]["actor"]).read_bytes()
     config = json.loads((out / "refine" / "config.json").read_text())

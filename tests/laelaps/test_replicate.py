@@ -15,7 +15,8 @@ UP = ROOT / "scenarios" / "ramp_up_10.toml"
 def test_replicate_trains_evaluates_and_resumes(tmp_path, capsys):
     out = tmp_path / "rep"
     args = ["replicate", str(UP), "--runs", "2", "--steps", "2", "--time-limit", "1",
-            "--select-episodes", "1", "--episodes", "2", "--plants", "minimal",
+            "--select-episodes", "1", "--refine-steps", "1", "--episodes", "2",
+            "--plants", "minimal",
             "--out", str(out)]
     assert main(args) == 0
     summary = json.loads((out / "replicate.json").read_text())
@@ -27,6 +28,8 @@ def test_replicate_trains_evaluates_and_resumes(tmp_path, capsys):
         held = json.loads((run / "heldout-minimal" / "evaluation.json").read_text())
         assert held["seeds"] == [1000, 1001] and row["minimal"]["episodes"] == 2
         assert row["recipe_wall"] > 0
+        refined = json.loads((run / "refine" / "config.json").read_text())
+        assert refined["total_steps"] == 1 and refined["init_checkpoint"] == str(run)
     assert summary["held_out_seeds"] == [1000, 1001] and (out / "curves.png").is_file()
     assert "### ramp_up_10" in (out / "replicate.md").read_text()
     # again: every part is there, so nothing is trained or evaluated anew

@@ -16,6 +16,7 @@ from laelaps.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 TASK = [str(ROOT / "scenarios" / "ramp_up_10.toml"), "--plant", "minimal"]
+TRAIN = [*TASK, "--no-refine"]     # the recipe's first stage: its refinement runs 2 500 steps
 """The up-ramp task on the fast minimal-coordinate plant (the Exudyn one is tested in
 tests/agent)."""
 SMALL_ACTOR = str(ROOT / "tests" / "data" / "actor_small_8obs.pt")
@@ -61,7 +62,7 @@ def test_figures_from_an_evaluation_and_a_training_log(tmp_path, capsys):
 
 def test_train_then_evaluate_the_exported_actor(tmp_path, capsys):
     out = tmp_path / "train"
-    code = main(["train", *TASK, "--steps", "2", "--eval-interval", "2", "--serial",
+    code = main(["train", *TRAIN, "--steps", "2", "--eval-interval", "2", "--serial",
                  "--time-limit", "1", "--out", str(out)])
     assert code == 0 and last_line(capsys) == out.resolve()
     assert (out / "checkpoint.pt").is_file() and (out / "actor_latest.pt").is_file()
@@ -108,14 +109,14 @@ def test_demo_runs_the_shipped_policy_when_there_is_one(tmp_path, capsys, monkey
 
 def test_train_refines_the_shipped_policy(tmp_path, capsys):
     out = tmp_path / "refine"
-    code = main(["train", *TASK, "--steps", "1", "--eval-interval", "1", "--serial",
+    code = main(["train", *TRAIN, "--steps", "1", "--eval-interval", "1", "--serial",
                  "--time-limit", "1", "--init-policy", str(ROOT / "policies" / "ramp_up_10.pt"),
                  "--actor-delay", "5", "--noise-sigma", "0.05", "--out", str(out)])
     assert code == 0
     config = json.loads((out / "config.json").read_text())
     assert config["init_policy"].endswith("ramp_up_10.pt")
     assert config["ddpg"]["actor_delay"] == 5 and config["ddpg"]["ou_sigma"] == 0.05
-    resume = ["train", *TASK, "--steps", "2", "--eval-interval", "1", "--serial", "--time-limit",
+    resume = ["train", *TRAIN, "--steps", "2", "--eval-interval", "1", "--serial", "--time-limit",
               "1", "--init-policy", str(ROOT / "policies" / "ramp_up_10.pt"), "--actor-delay",
               "5", "--out", str(out), "--resume", "--keep-actors"]
     assert main(resume) == 0                    # keeps its own noise when none is given
@@ -132,7 +133,7 @@ def test_train_refines_the_shipped_policy(tmp_path, capsys):
 
 def test_train_takes_replay_and_update_settings_and_keeps_them_on_resume(tmp_path, capsys):
     out = tmp_path / "utd"
-    first = ["train", *TASK, "--steps", "1", "--eval-interval", "1", "--serial", "--time-limit",
+    first = ["train", *TRAIN, "--steps", "1", "--eval-interval", "1", "--serial", "--time-limit",
              "1", "--buffer-size", "500", "--batch-size", "64", "--updates-per-step", "3",
              "--seed", "4", "--actor-delay", "2", "--out", str(out)]
     assert main(first) == 0
@@ -140,13 +141,13 @@ def test_train_takes_replay_and_update_settings_and_keeps_them_on_resume(tmp_pat
     ddpg = json.loads((out / "config.json").read_text())["ddpg"]
     names = ("buffer_size", "batch_size", "updates_per_step", "seed", "actor_delay")
     assert tuple(ddpg[n] for n in names) == own
-    resume = ["train", *TASK, "--steps", "2", "--serial", "--time-limit", "1", "--out", str(out),
+    resume = ["train", *TRAIN, "--steps", "2", "--serial", "--time-limit", "1", "--out", str(out),
               "--resume"]
     assert main(resume) == 0                    # not given again: the run's own settings
     config = json.loads((out / "config.json").read_text())
     assert tuple(config["ddpg"][n] for n in names) == own and config["eval_interval"] == 1
     assert config["total_steps"] == 2
-    assert main(resume[:4] + resume[6:]) == 0   # no --steps: the run's own 2, not 5000
+    assert main(resume[:5] + resume[7:]) == 0   # no --steps: the run's own 2, not 5000
     assert json.loads((out / "config.json").read_text())["total_steps"] == 2
     capsys.readouterr()
     assert main([*resume[:-1], "--buffer-size", "600", "--resume", "--steps", "3"]) == 2
@@ -172,7 +173,7 @@ def test_train_takes_replay_and_update_settings_and_keeps_them_on_resume(tmp_pat
 ])
 def test_bad_refine_options_are_one_line_errors(tmp_path, capsys, args, match):
     out = [] if args == ["--resume"] else ["--out", str(tmp_path / "x")]
-    assert main(["train", *TASK, *out, *args]) == 2
+    assert main(["train", *TRAIN, *out, *args]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and match in err[0]
 
@@ -252,7 +253,7 @@ def test_a_task_with_start_or_sensor_draws_refuses_the_every_start_rate(tmp_path
 
 def test_a_run_keeps_its_set_settings_and_a_resume_must_repeat_them(tmp_path, capsys):
     out = tmp_path / "train"
-    base = ["train", *TASK, "--eval-interval", "2", "--serial", "--time-limit", "1",
+    base = ["train", *TRAIN, "--eval-interval", "2", "--serial", "--time-limit", "1",
             "--out", str(out)]
     assert main([*base, "--steps", "2", "--set", "controller.pid.d=20"]) == 0
     assert json.loads((out / "settings.json").read_text()) == {"controller.pid.d": 20}
@@ -296,7 +297,8 @@ def test_the_scenario_task_table_reaches_training_and_evaluation(tmp_path, capsy
 
     task = overlay(tmp_path, "[task]\nagent_period = 0.5\n")
     out = tmp_path / "train"
-    assert main(["train", task, "--plant", "minimal", "--steps", "2", "--eval-interval", "2",
+    assert main(["train", task, "--plant", "minimal", "--no-refine", "--steps", "2",
+                 "--eval-interval", "2",
                  "--serial", "--time-limit", "1", "--out", str(out)]) == 0
     config = json.loads((out / "config.json").read_text())
     policy = load_policy(out / "actor_latest.pt")
@@ -370,7 +372,7 @@ def test_a_killed_training_stops_as_on_ctrl_c_without_a_traceback(tmp_path):
     out, log = tmp_path / "run", tmp_path / "stderr.txt"
     with open(log, "w") as stderr:       # a file, not a pipe: nothing can block on it
         proc = subprocess.Popen(
-            [sys.executable, "-m", "laelaps", "train", *TASK, "--out", str(out), "--steps",
+            [sys.executable, "-m", "laelaps", "train", *TRAIN, "--out", str(out), "--steps",
              "100000", "--eval-interval", "5", "--time-limit", "3", "--seed", "1"],
             stdout=subprocess.DEVNULL, stderr=stderr, cwd=ROOT,
             env={**os.environ, "PYTHONWARNINGS": "ignore"})
