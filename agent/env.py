@@ -123,7 +123,10 @@ class EnvConfig:
         and before the start jitter. Empty (default): no randomisation. A scenario's
         ``[task.randomize_parameters]`` table gives them as
         ``"plant.knee_torque_limit" = [42, 50]``. The plants' payload
-        (``plant.payload_mass``, kg; ``plant.payload_x/y/z``, m) is drawn this way.
+        (``plant.payload_mass``, kg; ``plant.payload_x/y/z``, m) is drawn this way, and
+        on the minimal plant the slope of its single ramp (``plant.ramp_angle_deg``,
+        deg), which then sets the episode's progress along the slope and pitch limit
+        in place of :attr:`ramp_angle_deg`.
     obs_noise : tuple of (str, float)
         Sensor noise: ``(name, std)`` pairs, each an observed name (:attr:`observe`) and
         the standard deviation of the zero-mean Gaussian noise added to it in every
@@ -699,7 +702,13 @@ class LaelapsEnv(gym.Env):
         """The config's randomisation entries, each checked to be a tunable parameter."""
         m = self.master
         for name, _, _ in self.config.randomize_parameters:
-            var = m.variable(name)
+            try:
+                var = m.variable(name)
+            except ConfigurationError as exc:
+                raise ConfigurationError(
+                    f"task.randomize_parameters: {exc}; expected a tunable parameter of a "
+                    f"component (the minimal plant's single ramp has plant.ramp_angle_deg; "
+                    f"an Exudyn plant builds its ground once)") from None
             if var.causality is not Causality.PARAMETER \
                     or var.variability is not Variability.TUNABLE:
                 raise ConfigurationError(
@@ -730,6 +739,9 @@ class LaelapsEnv(gym.Env):
         self._drawn = {name: float(rng.uniform(lo, hi)) for name, lo, hi in self._randomized}
         for name, value in self._drawn.items():
             m.set(name, value)
+        slope = self._drawn.get(f"{self.config.plant}.ramp_angle_deg")
+        if slope is not None:
+            self._set_slope(slope)
         offsets = self.config.start_offsets
         if offsets and self._offset_pose is not None:
             pose = {name: float(rng.uniform(lo, hi)) for name, lo, hi in offsets}
@@ -739,6 +751,14 @@ class LaelapsEnv(gym.Env):
         self._latency = lo if lo == hi else int(rng.integers(lo, hi + 1))
         if hi > 0:
             self._drawn["obs_latency"] = self._latency * m.step_size
+
+    def _set_slope(self, angle_deg: float) -> None:
+        """This episode's slope, deg (a drawn ``plant.ramp_angle_deg``): the progress
+        along it, the pitch limit, and the course measured along the rebuilt ground."""
+        self._ramp = math.radians(angle_deg)
+        self._pitch_limit = self.config.max_pitch + abs(self._ramp)
+        if self._course is not None:
+            self._course = self._course_terrain()
 
     @property
     def observation_names(self) -> tuple[str, ...]:

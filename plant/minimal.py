@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from cosim.component import Component
-from cosim.errors import StepFailed
+from cosim.errors import ConfigurationError, StepFailed
 
 from . import kane
 from .kane import chain_row
@@ -48,6 +48,7 @@ from .variables import (
     leg_variables,
     local_variables,
     payload_variables,
+    ramp_variable,
     tunable_variables,
 )
 
@@ -192,8 +193,9 @@ def leg_chain(params: LaelapsParameters, leg: int, name: str, trunk_com: np.ndar
 class MinimalPlant(Component):
     """Laelaps II in minimal coordinates: the reduced or the full mechanism, no Exudyn.
 
-    The same inputs, outputs and options as :class:`plant.LaelapsPlant` (names and units
-    in docs/plant.md), so that a scenario swaps one for the other by its ``type``.
+    The same inputs, outputs, options and parameters as :class:`plant.LaelapsPlant`
+    (names and units in docs/plant.md), so that a scenario swaps one for the other by its
+    ``type``; on a single ramp also the tunable ``ramp_angle_deg``.
     With ``reduced=True`` ``<leg>.spring.extension`` and ``<leg>.ankle.angle`` stay 0:
     the foot is fused.
 
@@ -203,7 +205,10 @@ class MinimalPlant(Component):
         As :class:`plant.LaelapsPlant`.
     ramp_angle_deg, ramp_angles_deg, ramp_start, platform_length, ramp_yaw_deg, \
 ramp_width, step_height, step_length, step_count :
-        As :class:`plant.LaelapsPlant`.
+        As :class:`plant.LaelapsPlant`. With ``terrain="ramp"`` ``ramp_angle_deg`` is
+        also the start of the tunable parameter ``ramp_angle_deg``: a change rebuilds the
+        ramp from the same start platform, so a task may draw the slope per episode
+        (the Exudyn plants build their ground once).
     reduced : bool
         True (default): femur and tibia per leg, the foot fused (9 bodies, 14
         coordinates). False: the full mechanism, femur, arm, rod, tibia and hinged foot
@@ -293,10 +298,15 @@ ramp_width, step_height, step_length, step_count :
         self.spring_preload = float(spring_preload)
         self.stop_stiffness = float(stop_stiffness)
         self.terrain_kind = terrain if isinstance(terrain, str) else "custom"
+        self._terrain_options = {
+            "ramp_start": float(ramp_start), "platform_length": platform_length,
+            "ramp_yaw_deg": ramp_yaw_deg, "ramp_width": ramp_width}
         self.terrain = terrain if isinstance(terrain, Terrain) else make_terrain(
-            str(terrain), float(ramp_angle_deg), ramp_angles_deg, float(ramp_start),
-            platform_length=platform_length, ramp_yaw_deg=ramp_yaw_deg, ramp_width=ramp_width,
-            step_height=step_height, step_length=step_length, step_count=step_count)
+            str(terrain), float(ramp_angle_deg), ramp_angles_deg,
+            step_height=step_height, step_length=step_length, step_count=step_count,
+            **self._terrain_options)
+        # one ramp: its slope is a tunable parameter too (a per-episode draw)
+        self._ramp_angle = float(ramp_angle_deg) if self.terrain_kind == "ramp" else None
         self.motor_limits = bool(motor_limits)
         self.rotor_inertia = bool(rotor_inertia)
         self.internal_step = float(internal_step)
@@ -310,7 +320,9 @@ ramp_width, step_height, step_length, step_count :
                          + local_variables(self._legs)
                          + tunable_variables(ap.hip_torque_limit, ap.knee_torque_limit,
                                              self.friction)
-                         + payload_variables(pp.mass, pp.position),
+                         + payload_variables(pp.mass, pp.position)
+                         + ([] if self._ramp_angle is None
+                            else [ramp_variable(self._ramp_angle)]),
                          model_name=name or type(self).__name__,
                          description="Laelaps II, reduced, in minimal coordinates (numba)")
         ref = self._ref
@@ -433,6 +445,25 @@ ramp_width, step_height, step_length, step_count :
             self._model[kane.MODEL["torque_limit"]] = np.tile(limits, len(self._legs))
         self._model[kane.MODEL["mu"]] = mu
         self._set_payload(mass, position)
+        if self._ramp_angle is not None:
+            angle = float(self._values[self._ref["ramp_angle_deg"]])
+            if angle != self._ramp_angle:
+                self._set_ramp_angle(angle)
+
+    def _set_ramp_angle(self, angle: float) -> None:
+        """Rebuild the single ramp at ``angle`` (deg) from the same start platform: the
+        robot's start pose and the platform it stands on stay.
+
+        Raises
+        ------
+        ConfigurationError
+            An angle that is not finite or not within +-45 deg (the terrain's check).
+        """
+        if not math.isfinite(angle):
+            raise ConfigurationError(f"ramp_angle_deg must be a finite number, got {angle!r}")
+        self.terrain = make_terrain("ramp", angle, **self._terrain_options)
+        self._terrain_xz = np.array([self.terrain.x, self.terrain.z], dtype=float)
+        self._ramp_angle = angle
 
     def _set_payload(self, mass: float, position: np.ndarray) -> None:
         """Put the payload ``mass`` (kg) at ``position`` (m, trunk frame, from the trunk's

@@ -90,6 +90,18 @@ def tunable_variables(hip: float, knee: float, friction: float) -> list[Variable
                  "toes' Coulomb friction coefficient", variability="tunable")]
 
 
+def ramp_variable(angle_deg: float) -> Variable:
+    """The single ramp's slope as a tunable parameter, starting at ``angle_deg`` (deg,
+    positive up; the plant option ``ramp_angle_deg``).
+
+    A change rebuilds the ground from the same start platform: meant between episodes
+    (a per-episode draw, undone by a restore), when the robot stands on the platform.
+    """
+    return real("ramp_angle_deg", "parameter", angle_deg, "deg",
+                "slope of the ramp, positive up (a change rebuilds the ground)",
+                variability="tunable")
+
+
 def checked_tunables(values: np.ndarray, ref: dict[str, int]) -> tuple[np.ndarray, float]:
     """The tunable parameters held in ``values``, checked.
 

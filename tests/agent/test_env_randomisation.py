@@ -217,3 +217,37 @@ def test_the_pid_gains_are_drawn_per_episode_and_a_fixed_parameter_is_refused():
             "task.randomize_parameters: controller.trajectory.a is a fixed parameter; "
             "expected a tunable parameter")):
         minimal_env(randomize_parameters=(("controller.trajectory.a", 0.02, 0.04),))
+
+
+def test_the_slope_is_drawn_per_episode_and_the_task_measures_along_it():
+    """``plant.ramp_angle_deg`` drawn on the minimal plant: the ground is rebuilt at the
+    drawn slope, the progress is measured along it and the pitch limit follows it."""
+    from plant.terrain import make_terrain
+
+    env = minimal_env(randomize_parameters=(("plant.ramp_angle_deg", -15.0, 20.0),))
+    plant = env.master.components["plant"]
+    slopes = []
+    for seed in (1, 2):
+        _, info = env.reset(seed=seed)
+        slope = info["randomized"]["plant.ramp_angle_deg"]
+        assert -15.0 <= slope <= 20.0 and plant.terrain == make_terrain("ramp", slope)
+        assert env._pitch_limit == pytest.approx(env.config.max_pitch
+                                                 + abs(math.radians(slope)), rel=1e-15)
+        _, _, _, _, after = env.step(np.zeros(8))
+        assert after["distance"] == pytest.approx(
+            abs(after["x"] - info["x"]) / math.cos(math.radians(slope)), rel=1e-12)
+        slopes.append(slope)
+    assert slopes[0] != slopes[1]
+    env.close()
+
+
+def test_a_plant_whose_ground_is_built_once_refuses_a_slope_draw_in_one_line():
+    """The Exudyn plant builds its ground with the model: no tunable slope."""
+    read = read_scenario(scenario_path("ramp_up_10"))
+    cfg = replace(EnvConfig.from_scenario(read), **TASK,
+                  randomize_parameters=(("plant.ramp_angle_deg", 5.0, 15.0),))
+    with pytest.raises(ConfigurationError) as info:
+        LaelapsEnv(scenario_path("ramp_up_10"), config=cfg)
+    message = str(info.value)
+    assert message.startswith("task.randomize_parameters: variable 'plant.ramp_angle_deg'")
+    assert "expected a tunable parameter" in message and "\n" not in message

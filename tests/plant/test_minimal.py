@@ -52,9 +52,11 @@ def test_same_inputs_outputs_and_start_as_the_exudyn_plant(reduced):
     fast = started(MinimalPlant(terrain="ramp", start_x=1.5, reduced=reduced))  # on the slope
     ref = started(LaelapsPlant(terrain="ramp", start_x=1.5, reduced=reduced))
     names = [v.name for v in ref.model_description.variables]
-    assert [v.name for v in fast.model_description.variables] == names
-    assert [v.unit for v in fast.model_description.variables] == [
-        v.unit for v in ref.model_description.variables]
+    # and one more: the single ramp's slope is tunable here (the Exudyn ground is built once)
+    own = [v for v in fast.model_description.variables if v.name != "ramp_angle_deg"]
+    assert [v.name for v in own] == names
+    assert [v.unit for v in own] == [v.unit for v in ref.model_description.variables]
+    assert fast.get("ramp_angle_deg") == 10.0
     for n in names:
         assert fast.get(n) == pytest.approx(ref.get(n), abs=1e-9), n
     assert fast.centre_of_mass() == pytest.approx(ref.centre_of_mass(), abs=1e-12)
