@@ -101,16 +101,18 @@ def train_command(args: argparse.Namespace) -> int:
                      parallel_eval=not args.serial and bool(own("parallel_eval")),
                      init_policy=args.init_policy, init_checkpoint=args.init_checkpoint,
                      **_collector_settings(args, own), ddpg=ddpg_config)
-    if scenario.train and not args.no_recipe:
-        plant = args.plant or recipe.plant or "the file's own"
-        print(f"recipe of {path}: {describe_recipe(recipe, config, select, plant)}")
     learner = args.learner or run_own.get("learner") or recipe.learner
     refine = recipe.refine if not (args.no_refine or args.no_recipe) else None
+    skipped = None
     if refine is not None and (select is None or learner != "ddpg"):
-        why = "no choice to start from (--select-episodes 0)" if select is None \
+        skipped = "no choice to start from (--select-episodes 0)" if select is None \
             else f"it refines with our DDPG, and this run's learner is {learner}"
-        print(f"recipe of {path}: refinement stage skipped: {why}")
         refine = None
+    if scenario.train and not args.no_recipe:
+        plant = args.plant or recipe.plant or "the file's own"
+        print(f"recipe of {path}: {describe_recipe(recipe, config, select, plant, refine)}")
+    if skipped:
+        print(f"recipe of {path}: refinement stage skipped: {skipped}")
     if args.refine_steps is not None and args.refine_steps < 1:
         raise CliError(f"--refine-steps must be >= 1, got {args.refine_steps}")
     if learner != "ddpg" and config.collectors > 1:
@@ -217,9 +219,11 @@ def _overlays(args: argparse.Namespace, recipe: Recipe, path: Path) -> tuple[Any
     return tuple(out)
 
 
-def describe_recipe(recipe: Recipe, config: Any, select: Selection | None, plant: str) -> str:
+def describe_recipe(recipe: Recipe, config: Any, select: Selection | None, plant: str,
+                    refine: Recipe | None = None) -> str:
     """One line: what the run does (plant, steps, training-only task changes, DDPG
-    settings that are not the paper's, the selection)."""
+    settings that are not the paper's, the selection, ``refine``: the refinement stage
+    that runs, if one does)."""
     words = [f"plant {plant}", f"{config.total_steps} steps"]
     words += [f"{k} = {v}" for k, v in recipe.settings.items()]
     words += [f"task {k} = {v}" for k, v in recipe.task.items()]
@@ -228,8 +232,8 @@ def describe_recipe(recipe: Recipe, config: Any, select: Selection | None, plant
         seeds = select.seeds()
         words.append(f"then the last {select.last} kept actors ranked on seeds {seeds[0]}-"
                      f"{seeds[-1]}")
-    if recipe.refine is not None:
-        words.append(f"then a refinement stage of {recipe.refine.steps} steps from the choice")
+    if refine is not None:
+        words.append(f"then a refinement stage of {refine.steps} steps from the choice")
     return ", ".join(words)
 
 
