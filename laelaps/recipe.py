@@ -45,7 +45,9 @@ The chosen actor is copied to ``RUN/policy.pt``; the ranking is ``RUN/selection.
 With a ``[train.refine]`` table the first stage's choice goes to ``RUN/stage-1.pt`` and
 the second stage trains in ``RUN/refine/`` (a run folder of its own: config, progress,
 kept actors, ``selection.json``) with that actor as its start (``--init-policy``: a
-fresh critic, which ``actor_delay`` lets learn first); its choice is ``RUN/policy.pt``.
+fresh critic, which ``actor_delay`` lets learn first; ``critic = "first-stage"``: the
+first stage's); its choice, among its last kept actors and its start (ranked as step
+0, first among equals), is ``RUN/policy.pt``.
 ``RUN/policy.pt`` exists only once the whole recipe has run.
 """
 
@@ -72,6 +74,9 @@ STAGE1_NAME = "stage-1.pt"
 """The first stage's chosen actor, where a refinement stage follows (its start)."""
 REFINE_DIR = "refine"
 """The refinement stage's run folder, inside the recipe's."""
+START_STEP = 0
+"""The step under which a refinement stage's start (``stage-1.pt``) is ranked with the
+stage's kept actors: its choice keeps the start unless an actor beats it."""
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,7 @@ evaluation reward against agent steps, mean and interval per task.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import subprocess
@@ -35,7 +36,7 @@ from typing import Any
 from cosim.files import write_atomic
 
 from .options import CliError, preset_overlay
-from .recipe import POLICY_NAME, REFINE_DIR
+from .recipe import POLICY_NAME, REFINE_DIR, START_STEP
 
 TASK_PLANT = "task"
 """The name in ``--plants`` of the scenario file's own plant."""
@@ -75,10 +76,15 @@ def _read_json(path: Path) -> Any:
         return None
 
 
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
 def _evaluate(runs: list[tuple[Path, Path]], plant: str, seeds: list[int], workers: int,
               time_limit: float | None) -> None:
     """Evaluate the chosen policy of each ``(scenario, run)`` on ``plant`` and ``seeds``,
-    where that evaluation is not there yet (same seeds)."""
+    where that evaluation is not there yet (same seeds, same policy file: a choice made
+    again may have changed it)."""
     from agent.evaluation import evaluate_policies
 
     from .tasks import scenario_env
@@ -86,8 +92,11 @@ def _evaluate(runs: list[tuple[Path, Path]], plant: str, seeds: list[int], worke
     overlays = () if plant == TASK_PLANT else (preset_overlay("plant", plant),)
     by_scenario: dict[Path, list[Path]] = {}
     for scenario, run in runs:
-        report = _read_json(run / f"heldout-{plant}" / "evaluation.json")
-        if (run / POLICY_NAME).is_file() and not (report and report.get("seeds") == seeds):
+        if not (run / POLICY_NAME).is_file():
+            continue
+        report = _read_json(run / f"heldout-{plant}" / "evaluation.json") or {}
+        if not (report.get("seeds") == seeds
+                and report.get("policy_sha256") == _digest(run / POLICY_NAME)):
             by_scenario.setdefault(scenario, []).append(run)
     for scenario, todo in by_scenario.items():
         _, env_fn = scenario_env(scenario, time_limit, None, {}, overlays)
@@ -97,7 +106,8 @@ def _evaluate(runs: list[tuple[Path, Path]], plant: str, seeds: list[int], worke
                                     None, None, workers)
         for run, report in zip(todo, reports, strict=True):
             report.update(seeds=seeds, plant=plant, scenario=str(scenario.resolve()),
-                          policy=str((run / POLICY_NAME).resolve()))
+                          policy=str((run / POLICY_NAME).resolve()),
+                          policy_sha256=_digest(run / POLICY_NAME))
             folder = run / f"heldout-{plant}"
             folder.mkdir(exist_ok=True)
             write_atomic(folder / "evaluation.json", json.dumps(report, indent=2) + "\n")
@@ -129,9 +139,15 @@ def run_row(run: Path, plants: list[str], drift_limit: float, threshold: float
     times = _read_json(run / TIMES_NAME)
     row["recipe_wall"] = float(sum(times)) if times else None
     # the choice that made policy.pt: a refinement stage's, else the first stage's
-    selection = _read_json(run / REFINE_DIR / "selection.json") or _read_json(
-        run / "selection.json")
+    first, refined = _read_json(run / "selection.json"), _read_json(
+        run / REFINE_DIR / "selection.json")
+    selection = refined or first
     row["chosen_step"] = selection["ranking"][0]["step"] if selection else None
+    row["chosen"] = None if selection is None else str(row["chosen_step"])
+    if refined and first:
+        start = first["ranking"][0]["step"]
+        row["chosen"] = (f"{start}, kept" if row["chosen_step"] == START_STEP
+                         else f"{start} + {row['chosen_step']}")
     if selection:
         first = selection["ranking"][0]
         row["selection"] = {"seeds": selection.get("seeds"),
@@ -219,7 +235,8 @@ def markdown(summary: dict[str, Any]) -> str:
             steps = r.get("steps_to_threshold")
             wall = r.get("wall_to_threshold")
             recipe = r.get("recipe_wall")
-            lines.append(f"| {r['run']} | {r.get('chosen_step') or '-'} | {' | '.join(cells)} | "
+            lines.append(f"| {r['run']} | {r.get('chosen') or r.get('chosen_step') or '-'} | "
+                         f"{' | '.join(cells)} | "
                          f"{'never' if steps is None else int(steps)} | "
                          f"{'-' if wall is None else f'{wall / 60:.1f}'} | "
                          f"{'-' if recipe is None else f'{recipe / 60:.0f}'} |")

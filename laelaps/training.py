@@ -12,7 +12,7 @@ from typing import Any
 from cosim.files import write_atomic
 
 from .options import CliError, preset_overlay, settings_of
-from .recipe import POLICY_NAME, REFINE_DIR, STAGE1_NAME, Recipe, Selection
+from .recipe import POLICY_NAME, REFINE_DIR, STAGE1_NAME, START_STEP, Recipe, Selection
 from .tasks import scenario_env
 
 TRAIN_OUT = "runs"
@@ -190,7 +190,7 @@ def refine_stage(args: argparse.Namespace, path: Path, recipe: Recipe, refine: R
         stage_select = replace(stage_select, episodes=args.select_episodes)
     _, select_env = scenario_env(path, args.time_limit, args.start_jitter, stage_settings,
                                  overlays)
-    return choose_policy(folder, path, select_env, stage_select, POLICY_NAME, out)
+    return choose_policy(folder, path, select_env, stage_select, POLICY_NAME, out, start)
 
 
 def recipe_of(path: Path) -> Recipe:
@@ -238,20 +238,29 @@ def describe_recipe(recipe: Recipe, config: Any, select: Selection | None, plant
 
 
 def choose_policy(run: Path, scenario: Path, env_fn: Any, select: Selection,
-                  name: str = POLICY_NAME, into: Path | None = None) -> Path:
+                  name: str = POLICY_NAME, into: Path | None = None,
+                  start: Path | None = None) -> Path:
     """Rank the run's last kept actors on ``select``'s seeds; copy the first to
-    ``INTO/name`` (``into`` defaults to ``run``; atomically) and return its path."""
+    ``INTO/name`` (``into`` defaults to ``run``; atomically) and return its path.
+
+    ``start``: the actor the run started from (a refinement stage's), ranked with them
+    as step :data:`START_STEP` and first among equals, so that the stage's choice is
+    never worse than its start on these seeds.
+    """
     from .selection import kept_actors, rank_kept_actors
 
     actors = kept_actors(run)[-select.last:]
     if not actors:
         raise CliError(f"{run} holds no kept actors (actor_step_*.pt) to choose from")
+    if start is not None:
+        actors = [(START_STEP, start), *actors]
     table = rank_kept_actors(run, scenario, env_fn, actors, select.seeds(),
                              select.drift_limit, select.rank_by)
     best = table["ranking"][0]
     target = (run if into is None else into) / name
     write_atomic(target, Path(best["actor"]).read_bytes())
-    print(f"chosen: step {best['step']} -> {target}")
+    chosen = "the start, unchanged" if best["step"] == START_STEP else f"step {best['step']}"
+    print(f"chosen: {chosen} -> {target}")
     return target
 
 

@@ -123,7 +123,11 @@ def test_a_refinement_stage_starts_from_the_first_choice_and_ships_its_own(tmp_p
     assert config["ddpg"]["actor_delay"] == 3 and config["ddpg"]["ou_sigma"] == 0.05
     assert config["ddpg"]["buffer_size"] == 600 and config["ddpg"]["seed"] == 3  # stage 1's
     second = json.loads((out / "refine" / "selection.json").read_text())
-    assert sorted(r["step"] for r in second["ranking"]) == [1, 2, 3] and second["seeds"] == [8]
+    # the stage's kept actors and its start (step 0), on the stage's own seeds
+    assert sorted(r["step"] for r in second["ranking"]) == [0, 1, 2, 3]
+    assert second["seeds"] == [8]
+    start = next(r for r in second["ranking"] if r["step"] == 0)
+    assert Path(start["actor"]) == out / "stage-1.pt"
     assert second["task"]["w_drift"] == 2.0     # the choice runs the file's own task
     assert (out / POLICY_NAME).read_bytes() == Path(second["ranking"][0]["actor"]).read_bytes()
     # resuming the finished recipe trains nothing more and chooses the same
@@ -216,3 +220,26 @@ def test_a_refinement_stage_may_start_from_the_first_stages_critic(tmp_path, cap
     assert main(["train", str(bad), "--out", str(tmp_path / "x")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and '[train] refine.critic: got \'old\', expected "fresh" or' in err[0]
+
+
+def test_a_refinement_keeps_its_start_unless_an_actor_beats_it(tmp_path, capsys):
+    """Kept actors that do exactly as the start does (the same weights) tie with it on
+    every seed: the start, ranked first among equals, is the choice."""
+    from laelaps.tasks import scenario_env
+    from laelaps.training import choose_policy
+
+    actor = ROOT / "tests" / "data" / "actor_small_8obs.pt"
+    run = tmp_path / "refine"
+    run.mkdir()
+    for step in (250, 500):
+        (run / f"actor_step_{step:06d}.pt").write_bytes(actor.read_bytes())
+    start = tmp_path / "stage-1.pt"
+    start.write_bytes(actor.read_bytes())
+    scenario = ROOT / "scenarios" / "ramp_up_10.toml"
+    _, env_fn = scenario_env(scenario, 1.0, None, {}, ())
+    chosen = choose_policy(run, scenario, env_fn, Selection(last=2, episodes=2, seed=3),
+                           into=tmp_path, start=start)
+    table = json.loads((run / "selection.json").read_text())
+    assert [r["step"] for r in table["ranking"]] == [0, 250, 500]
+    assert "chosen: the start, unchanged" in capsys.readouterr().out
+    assert chosen == tmp_path / POLICY_NAME and chosen.read_bytes() == actor.read_bytes()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 
@@ -40,6 +41,22 @@ def test_replicate_trains_evaluates_and_resumes(tmp_path, capsys):
     assert printed.count("done before") == 2 and "evaluating" not in printed
     after = (out / "ramp_up_10" / "seed-1" / "heldout-minimal" / "evaluation.json").stat()
     assert before.st_mtime_ns == after.st_mtime_ns
+    # the chosen step names both stages: the first's choice, then the refinement's
+    run = out / "ramp_up_10" / "seed-1"
+    first = json.loads((run / "selection.json").read_text())["ranking"][0]["step"]
+    refined = json.loads((run / "refine" / "selection.json").read_text())["ranking"][0]
+    assert rows[0]["chosen"] == (f"{first}, kept" if refined["step"] == 0
+                                 else f"{first} + {refined['step']}")
+    # a policy.pt chosen again (another file) is evaluated again; the other is kept
+    other = sorted(run.glob("actor_step_*.pt"))[0]
+    if other.read_bytes() == (run / "policy.pt").read_bytes():
+        other = run / "refine" / "actor_latest.pt"
+    (run / "policy.pt").write_bytes(other.read_bytes())
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "evaluating 1 policies of ramp_up_10 on minimal" in printed
+    held = json.loads((run / "heldout-minimal" / "evaluation.json").read_text())
+    assert held["policy_sha256"] == hashlib.sha256(other.read_bytes()).hexdigest()
 
 
 def test_the_summary_of_made_up_runs(tmp_path):
