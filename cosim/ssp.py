@@ -21,6 +21,7 @@ signal dictionaries, linear transformations, parameter files) is a one-line erro
 from __future__ import annotations
 
 import atexit
+import math
 import re
 import shutil
 import tempfile
@@ -43,8 +44,13 @@ DEFAULT_STEP = 1e-3
 SYMBOLS: dict[str, dict[str, int]] = {
     "m": {"m": 1}, "kg": {"kg": 1}, "s": {"s": 1}, "rad": {"rad": 1}, "A": {"A": 1},
     "K": {"K": 1}, "mol": {"mol": 1}, "cd": {"cd": 1}, "N": {"kg": 1, "m": 1, "s": -2},
-    "1": {},
+    "deg": {"rad": 1}, "1": {},
 }
+#: The factor to SI of the symbols that are not SI units themselves (1 for the others).
+FACTORS: dict[str, float] = {"deg": math.pi / 180.0}
+
+Definition = tuple[dict[str, int], float]
+"""SI base-unit exponents and the factor to them."""
 
 
 def si_exponents(unit: str) -> dict[str, int]:
@@ -55,16 +61,28 @@ def si_exponents(unit: str) -> dict[str, int]:
     SspError
         A symbol not in :data:`SYMBOLS`, or a malformed string.
     """
+    return si_definition(unit)[0]
+
+
+def si_definition(unit: str) -> Definition:
+    """The SI base-unit exponents of an FMI unit string and its factor to them
+    (``"deg"``: ``({"rad": 1}, pi / 180)``; SSP's ``ssc:BaseUnit`` attributes).
+
+    Raises
+    ------
+    SspError
+        A symbol not in :data:`SYMBOLS`, or a malformed string.
+    """
     tokens = [t for t in re.split(r"([./()])", unit.replace(" ", "")) if t]
     pos = 0
 
-    def add(a: dict[str, int], b: dict[str, int], sign: int) -> dict[str, int]:
-        out = dict(a)
-        for k, e in b.items():
+    def add(a: Definition, b: Definition, sign: int) -> Definition:
+        out = dict(a[0])
+        for k, e in b[0].items():
             out[k] = out.get(k, 0) + sign * e
-        return {k: e for k, e in out.items() if e}
+        return {k: e for k, e in out.items() if e}, a[1] * b[1] ** sign
 
-    def factor() -> dict[str, int]:
+    def factor() -> Definition:
         nonlocal pos
         if pos >= len(tokens):
             raise SspError(f"unit {unit!r}: ends too early")
@@ -79,9 +97,9 @@ def si_exponents(unit: str) -> dict[str, int]:
         if tok not in SYMBOLS:
             raise SspError(f"unit {unit!r}: the symbol {tok!r} has no SI definition here; "
                            f"expected products and quotients of {', '.join(SYMBOLS)}")
-        return dict(SYMBOLS[tok])
+        return dict(SYMBOLS[tok]), FACTORS.get(tok, 1.0)
 
-    def term() -> dict[str, int]:
+    def term() -> Definition:
         nonlocal pos
         out = factor()
         while pos < len(tokens) and tokens[pos] == ".":
@@ -89,7 +107,7 @@ def si_exponents(unit: str) -> dict[str, int]:
             out = add(out, factor(), 1)
         return out
 
-    def expr() -> dict[str, int]:
+    def expr() -> Definition:
         nonlocal pos
         out = term()
         while pos < len(tokens) and tokens[pos] == "/":
@@ -313,7 +331,11 @@ def write_ssp(out: str | Path, name: str, components: Mapping[str, Path],
         units = ET.SubElement(root, d + "Units")
         for unit in sorted(used_units):
             u = ET.SubElement(units, c + "Unit", name=unit)
-            ET.SubElement(u, c + "BaseUnit", {k: str(e) for k, e in si_exponents(unit).items()})
+            exponents, to_si = si_definition(unit)
+            base = {k: str(e) for k, e in exponents.items()}
+            if to_si != 1.0:
+                base["factor"] = repr(to_si)
+            ET.SubElement(u, c + "BaseUnit", base)
     experiment = ET.SubElement(root, d + "DefaultExperiment", startTime=repr(start_time))
     if stop_time is not None:
         experiment.set("stopTime", repr(float(stop_time)))

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 import zipfile
 from pathlib import Path
 
@@ -11,7 +12,7 @@ import pytest
 
 from cosim import load_scenario
 from cosim.scenario import ScenarioError, read_scenario
-from cosim.ssp import SspError, si_exponents
+from cosim.ssp import SspError, si_definition, si_exponents
 from laelaps.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -127,5 +128,9 @@ def test_not_a_zip_and_units_are_checked(tmp_path):
         read_scenario(tmp_path / "x.ssp")
     assert si_exponents("N.m/(rad.s)") == {"kg": 1, "m": 2, "s": -3, "rad": -1}
     assert si_exponents("rad/s") == {"rad": 1, "s": -1} and si_exponents("1") == {}
+    exponents, to_si = si_definition("deg/s")       # a unit with a factor to SI
+    assert exponents == {"rad": 1, "s": -1} and to_si == pytest.approx(math.pi / 180, rel=1e-15)
+    assert si_definition("N.m")[1] == 1.0 and si_definition("s/deg")[1] == pytest.approx(
+        180 / math.pi, rel=1e-15)
     with pytest.raises(SspError, match="the symbol 'ft' has no SI definition"):
         si_exponents("lbf.ft".replace("lbf.", ""))
