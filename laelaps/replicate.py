@@ -290,7 +290,8 @@ def replicate_command(args: argparse.Namespace) -> int:
              *(["--time-limit", str(args.time_limit)] if args.time_limit else []),
              *(["--select-episodes", str(args.select_episodes)]
                if args.select_episodes is not None else []),
-             *(["--refine-steps", str(args.refine_steps)] if args.refine_steps else [])]
+             *(["--refine-steps", str(args.refine_steps)] if args.refine_steps else []),
+             *(["--no-refine"] if args.no_refine else [])]
     # seed by seed, so that every task has its first runs when the study is cut short
     jobs = [(s, k, out / s.stem / f"seed-{k}") for k in seeds for s in scenarios]
     with ThreadPoolExecutor(args.workers) as pool:

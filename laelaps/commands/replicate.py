@@ -48,6 +48,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        help="episodes per actor of the recipe's choice")
     smoke.add_argument("--refine-steps", type=int, default=None, metavar="N",
                        help="agent steps of the recipe's refinement stage")
+    parser.add_argument("--no-refine", action="store_true",
+                        help="the recipe's first stage and its choice only")
 
 
 def main(args: argparse.Namespace) -> int:

@@ -108,3 +108,14 @@ def test_the_summary_of_made_up_runs(tmp_path):
                                    0.05, 3.0, 18)
     assert summary["tasks"]["ramp_up_10"]["best_on_selection"] == "seed-4"
     assert summary["tasks"]["ramp_up_10"]["rows"][3]["chosen_step"] == 250
+
+
+def test_replicate_no_refine_runs_the_first_stage_alone(tmp_path, capsys):
+    out = tmp_path / "first"
+    assert main(["replicate", str(UP), "--runs", "1", "--steps", "2", "--time-limit", "1",
+                 "--select-episodes", "1", "--no-refine", "--episodes", "1", "--plants",
+                 "minimal", "--out", str(out)]) == 0
+    run = out / "ramp_up_10" / "seed-1"
+    assert (run / "policy.pt").is_file() and not (run / "refine").exists()
+    assert json.loads((out / "replicate.json").read_text())["tasks"]["ramp_up_10"]["rows"][0][
+        "chosen"] == str(json.loads((run / "selection.json").read_text())["ranking"][0]["step"])
