@@ -654,10 +654,9 @@ class LaelapsEnv(gym.Env):
         big = np.float32(np.finfo(np.float32).max)
         bound = np.where(self._obs_angles, np.float32(math.pi), big).astype(np.float32)
         self.observation_space = gym.spaces.Box(-bound, bound, dtype=np.float32)
-        self._ramp = math.radians(cfg.ramp_angle_deg)
+        self._set_slope(cfg.ramp_angle_deg)
         self._course = self._course_terrain()
         self._goal_x = math.inf                          # world x of goal "end", m
-        self._pitch_limit = cfg.max_pitch + abs(math.radians(cfg.ramp_angle_deg))
         self._steps_per_action = max(1, round(cfg.agent_period / m.step_size))
         self._start_steps = 0
         m.initialize()
@@ -742,6 +741,8 @@ class LaelapsEnv(gym.Env):
         slope = self._drawn.get(f"{self.config.plant}.ramp_angle_deg")
         if slope is not None:
             self._set_slope(slope)
+            if self._course is not None:                 # measured along the new ground
+                self._course = self._course_terrain()
         offsets = self.config.start_offsets
         if offsets and self._offset_pose is not None:
             pose = {name: float(rng.uniform(lo, hi)) for name, lo, hi in offsets}
@@ -753,12 +754,10 @@ class LaelapsEnv(gym.Env):
             self._drawn["obs_latency"] = self._latency * m.step_size
 
     def _set_slope(self, angle_deg: float) -> None:
-        """This episode's slope, deg (a drawn ``plant.ramp_angle_deg``): the progress
-        along it, the pitch limit, and the course measured along the rebuilt ground."""
+        """The slope the progress is measured along and the pitch limit widened by, deg:
+        the task's, or an episode's drawn ``plant.ramp_angle_deg``."""
         self._ramp = math.radians(angle_deg)
         self._pitch_limit = self.config.max_pitch + abs(self._ramp)
-        if self._course is not None:
-            self._course = self._course_terrain()
 
     @property
     def observation_names(self) -> tuple[str, ...]:
