@@ -29,7 +29,9 @@ task's episodes, so the rates are exact and need neither interval nor test.
 
 Each actor's evaluation goes to ``RUN/selection/actor_step_NNNNNN/evaluation.json``; an
 actor that already has one there (with the same seeds and settings) is not run again, so
-``select`` can be repeated while the run goes on; the second stage's go under
+``select`` can be repeated while the run goes on, also from another checkout or after
+the run folder moved (the system is compared by content: see :func:`system_digest`,
+not by the scenario's path); the second stage's go under
 ``RUN/selection/confirm/``, the exact ones under ``RUN/selection/exact/``. An evaluation
 made with other settings is renamed to ``<folder>.replaced-<k>`` before it is redone.
 The ranking (and the second stage's, with the chosen actor) is printed and written to
@@ -39,6 +41,7 @@ The ranking (and the second stage's, with the chosen actor) is printed and writt
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import re
 from dataclasses import asdict
@@ -60,6 +63,9 @@ SELECTION_DIR = "selection"
 SELECTION_FILE = "selection.json"
 CONFIRM_DIR = "confirm"
 EXACT_DIR = "exact"
+#: Keys of an evaluation's settings that say where its scenario was read from, for a
+#: reader; the cache compares the system they build (``system``) instead.
+WHERE_KEYS = ("scenario", "overlays")
 
 
 def kept_actors(run: Path, from_step: int = 0) -> list[tuple[int, Path]]:
@@ -126,7 +132,10 @@ def _cached(folder: Path, settings: dict[str, Any]) -> dict[str, Any] | None:
         defaults = json.loads(json.dumps(asdict(EnvConfig())))
         report = {**report, "task": {**defaults, **report["task"]}}
     report = {"settings": {}, "overlays": [], **report}  # made before --set, --plant existed
-    same = all(report.get(k) == v for k, v in settings.items())
+    # made before the system's digest existed: the same scenario file and overlays
+    where = WHERE_KEYS if "system" not in report else ()
+    same = all(report.get(k) == v for k, v in settings.items()
+               if k not in WHERE_KEYS or k in where)
     return report if same else None
 
 
@@ -249,15 +258,37 @@ def select_command(args: argparse.Namespace) -> int:
 
 def _settings(scenario: Path, env_fn: Any, seeds: list[int], start_jitter: float,
               starts: list[int] | None) -> dict[str, Any]:
-    """What an evaluation of the selection is made with (its cache key): the scenario,
-    ``--set`` settings, overlays, seeds, starts (None: seeded draws) and the task as run
-    (agent period, observation, weights, ...: an edited ``[task]`` table must not reuse
-    evaluations made under the old one), in JSON types, as the cache holds them."""
-    return {"scenario": str(scenario.resolve()),
-            "settings": json.loads(json.dumps(dict(env_fn.settings))),
+    """What an evaluation of the selection is made with (its cache key): the system the
+    scenario and its overlays build (:func:`system_digest`), ``--set`` settings, seeds,
+    starts (None: seeded draws) and the task as run (agent period, observation, weights,
+    ...: an edited ``[task]`` table must not reuse evaluations made under the old one),
+    in JSON types, as the cache holds them; and, for a reader, the scenario's and the
+    overlays' paths (:data:`WHERE_KEYS`, not compared)."""
+    from cosim.scenario import read_scenario
+
+    settings = dict(env_fn.settings)
+    system = read_scenario(scenario, env_fn.overlays).with_settings(settings)
+    return {"scenario": str(scenario.resolve()), "system": system_digest(system),
+            "settings": json.loads(json.dumps(settings)),
             "overlays": json.loads(json.dumps(list(env_fn.overlays))), "seeds": seeds,
             "time_limit": env_fn.config.time_limit, "start_jitter": start_jitter,
             "starts": starts, "task": json.loads(json.dumps(asdict(env_fn.config)))}
+
+
+def system_digest(scenario: Any) -> str:
+    """SHA-256 of what a scenario builds: its step, algorithm, components (type, FMU file
+    name, rate, options, parameters), connections and inputs, after its ``extends``
+    chain, overlays and settings are applied. Two files, in any folders, that compose
+    the same system have the same digest; the task table is compared on its own."""
+    components = {name: {"type": c.type, "fmu": c.fmu.name if c.fmu else None,
+                         "rate": c.rate, "options": c.options, "parameters": c.parameters}
+                  for name, c in sorted(scenario.components.items())}
+    system = {"step_size": scenario.step_size, "start_time": scenario.start_time,
+              "algorithm": scenario.algorithm, "components": components,
+              "connect": sorted(scenario.connect), "connections": sorted(scenario.connections),
+              "inputs": scenario.inputs}
+    text = json.dumps(system, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def rank_kept_actors(run: Path, scenario: Path, env_fn: Any, actors: list[tuple[int, Path]],

@@ -88,6 +88,7 @@ def test_select_reuses_only_evaluations_made_with_the_same_set(tmp_path, capsys)
     report = json.loads(done.read_text())
     assert report["settings"] == {}
     del report["settings"]                  # made before --set existed: the file as written
+    del report["system"]                    # and before the digest: the same file's path
     done.write_text(json.dumps(report))
     first = done.stat().st_mtime_ns
     assert main(args) == 0
@@ -97,6 +98,28 @@ def test_select_reuses_only_evaluations_made_with_the_same_set(tmp_path, capsys)
     assert json.loads(done.read_text())["settings"] == {"controller.pid.d": 20}
     table = json.loads((run / "selection.json").read_text())
     assert table["settings"] == {"controller.pid.d": 20}
+    capsys.readouterr()
+
+
+def test_select_reuses_evaluations_of_a_moved_run_on_a_copied_scenario(tmp_path, capsys):
+    """The cache compares the system a scenario builds, not the file's path: a run
+    folder moved and ranked on a copy of its scenario elsewhere is not evaluated again;
+    the copy with one plant option changed is."""
+    run = _kept_run(tmp_path, 2, (500,))
+    tail = ["--plant", "minimal", "--episodes", "1", "--time-limit", "0.5"]
+    assert main(["select", str(run), TASK[0], *tail]) == 0
+    moved = run.rename(tmp_path / "moved")
+    copy = tmp_path / "elsewhere" / "task.toml"
+    copy.parent.mkdir()
+    copy.write_text((ROOT / "scenarios" / "ramp_up_10.toml").read_text())
+    done = moved / "selection" / "actor_step_000500" / "evaluation.json"
+    first = done.stat().st_mtime_ns
+    assert main(["select", str(moved), str(copy), *tail]) == 0
+    assert done.stat().st_mtime_ns == first
+    assert json.loads((moved / "selection.json").read_text())["scenario"] == str(copy)
+    copy.write_text(copy.read_text().replace("reduced = true", "reduced = true, friction = 0.9"))
+    assert main(["select", str(moved), str(copy), *tail]) == 0
+    assert done.stat().st_mtime_ns != first
     capsys.readouterr()
 
 
