@@ -132,10 +132,9 @@ def _cached(folder: Path, settings: dict[str, Any]) -> dict[str, Any] | None:
         defaults = json.loads(json.dumps(asdict(EnvConfig())))
         report = {**report, "task": {**defaults, **report["task"]}}
     report = {"settings": {}, "overlays": [], **report}  # made before --set, --plant existed
-    # made before the system's digest existed: the same scenario file and overlays
-    where = WHERE_KEYS if "system" not in report else ()
-    same = all(report.get(k) == v for k, v in settings.items()
-               if k not in WHERE_KEYS or k in where)
+    # made before the system's digest existed: the same scenario file and overlays instead
+    skip = ("system",) if "system" not in report else WHERE_KEYS
+    same = all(report.get(k) == v for k, v in settings.items() if k not in skip)
     return report if same else None
 
 
