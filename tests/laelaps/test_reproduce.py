@@ -41,6 +41,28 @@ def test_a_shipped_policy_carries_its_card_and_its_card_its_measured_figures(pat
         assert e["max_torque"] <= 50.0 + 1e-9
 
 
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
+def test_a_shipped_policy_names_the_one_command_that_retrains_it(path):
+    """The card's ``retrain`` is ``laelaps train`` on the card's own task with one seed
+    (the file's recipe does the rest), and that seed is the run its ``runs`` call this
+    policy."""
+    import shlex
+
+    from cosim.scenario import read_scenario
+    from laelaps.cli import build_parser
+
+    card = read_card(path.with_suffix(".toml"))
+    words = shlex.split(card.training["retrain"])
+    assert words[:2] == ["laelaps", "train"]
+    args = build_parser().parse_args(words[1:])
+    assert Path(args.scenario) == Path("scenarios") / f"{card.task}.toml"
+    recipe = read_scenario(ROOT / args.scenario).train
+    assert recipe["steps"] and recipe["select"] and recipe["refine"]["steps"]
+    mine = [r for r in card.training["runs"] if "(this policy)" in r]
+    seed = int(words[words.index("--seed") + 1])
+    assert len(mine) == 1 and mine[0].startswith(f"seed {seed} ")
+
+
 def test_a_card_with_a_missing_key_is_a_one_line_error(tmp_path):
     from agent.cards import CardError
 
