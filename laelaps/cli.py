@@ -19,6 +19,8 @@ import threading
 from collections.abc import Sequence
 from typing import Any
 
+from cosim import interrupt
+
 from .commands import COMMANDS
 from .options import CliError, one_line
 from .running import EXIT_INTERRUPTED
@@ -45,7 +47,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from cosim import CosimError
 
-    previous = _interrupt_on_sigterm()
+    previous = _interrupt_on_signals()
     try:
         return int(args.handler(args) or 0)
     except (CliError, CosimError, OSError) as exc:
@@ -55,25 +57,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        interrupt.clear()
 
 
 def _raise_interrupt(signum: int, frame: Any) -> None:
+    interrupt.request_stop()
     raise KeyboardInterrupt
 
 
-def _interrupt_on_sigterm() -> Any:
-    """Let a SIGTERM (``kill``, a scheduler's stop) take the Ctrl-C path.
+def _interrupt_on_signals() -> dict[int, Any]:
+    """Let Ctrl-C and a SIGTERM (``kill``, a scheduler's stop) take one path.
 
     A command then stops as on Ctrl-C: a training closes its evaluation process and keeps
     its last checkpoint, a run writes what it recorded, and the one-line "interrupted"
-    replaces Python's silent death. Returns the handler it replaced (None off the main
-    thread, where signals cannot be handled).
+    replaces Python's silent death. The stop is also recorded (:mod:`cosim.interrupt`),
+    so that a step a native solver cut short is not taken for a plant failure. Returns
+    the handlers it replaced (none off the main thread, where signals cannot be handled).
     """
     if threading.current_thread() is not threading.main_thread():
-        return None
-    return signal.signal(signal.SIGTERM, _raise_interrupt)
+        return {}
+    return {signum: signal.signal(signum, _raise_interrupt)
+            for signum in (signal.SIGINT, signal.SIGTERM)}
 
 
 def _describe(exc: BaseException) -> str:

@@ -17,6 +17,7 @@ import exudyn as exu
 import numpy as np
 
 from cosim.errors import ConfigurationError
+from cosim.interrupt import stop_requested
 
 
 @dataclass(frozen=True)
@@ -250,11 +251,23 @@ class IncrementalSolver:
         self.solver.it.endTime = float(end_time)
 
     def _solve(self, end_time: float) -> str | None:
-        """Run the solver to ``end_time``; None on success, else what went wrong."""
+        """Run the solver to ``end_time``; None on success, else what went wrong.
+
+        Raises
+        ------
+        KeyboardInterrupt
+            The step fell short because a signal asked the process to stop
+            (:mod:`cosim.interrupt`): an interruption, not a failure of the plant.
+        """
         try:
             ok = self.solver.SolveSteps(self.mbs, self.settings)
         except Exception as exc:  # Exudyn raises RuntimeError on some failures
+            if stop_requested():
+                raise KeyboardInterrupt from exc
             return f"Exudyn raised: {exc}"
+        if stop_requested() and not (ok and math.isclose(
+                self.solver.it.currentTime, end_time, rel_tol=0.0, abs_tol=1e-9)):
+            raise KeyboardInterrupt
         if not ok:
             msg = self.solver.GetErrorString().strip()
             return msg.splitlines()[0] if msg else "Newton iteration did not converge"

@@ -389,6 +389,33 @@ def test_a_killed_training_stops_as_on_ctrl_c_without_a_traceback(tmp_path):
     assert err.strip().splitlines()[-1] == "laelaps: interrupted"
 
 
+def test_a_killed_exudyn_episode_is_an_interruption_not_a_plant_failure(tmp_path):
+    """SIGTERM while Exudyn integrates a step: the solver stops short, and the step is
+    reported as the interruption it is (one line, exit 130), not recorded as a plant
+    failure of a finished episode."""
+    out, log = tmp_path / "eval", tmp_path / "stderr.txt"
+    with open(log, "w") as stderr:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "laelaps", "evaluate", SMALL_ACTOR,
+             str(ROOT / "scenarios" / "ramp_up_10.toml"), "--episodes", "1",
+             "--time-limit", "30", "--no-progress", "--out", str(out)],
+            stdout=subprocess.DEVNULL, stderr=stderr, cwd=ROOT,
+            env={**os.environ, "PYTHONWARNINGS": "ignore", "MPLBACKEND": "Agg"})
+        deadline = time.monotonic() + 240
+        while not list(out.glob("evaluate-*/request.json")):     # the episode has begun
+            assert proc.poll() is None, log.read_text()
+            assert time.monotonic() < deadline, "no evaluation folder within 240 s"
+            time.sleep(0.2)
+        time.sleep(4.0)                    # into the steps (building the plant: ~1 s)
+        assert proc.poll() is None, log.read_text()
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=120)
+    err = log.read_text()
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines() == ["laelaps: interrupted"], err
+    assert not list(out.glob("evaluate-*/episode-*.json"))     # no episode recorded
+
+
 def _records(folder: Path) -> list[dict]:
     report = json.loads((folder / "evaluation.json").read_text())
     return [{k: v for k, v in e.items() if k != "wall_time"} for e in report["episode"]]
