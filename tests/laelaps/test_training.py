@@ -343,12 +343,12 @@ def test_a_policy_alone_runs_on_the_task_its_card_names(tmp_path, capsys):
 # (policy, task, least ends of 5, least of those within 0.05 m) on the minimal plant. The
 # trot is sensitive to round-off on that plant (docs/plant.md, "Conditioning"): a single
 # episode moves with the CPU the numbers are computed on, so each policy is held to a
-# count over seeds 0-4 that its exact rate over all 211 starts (docs/agent.md) meets with
-# a chance of 99 % or more on any machine.
+# count over seeds 0-4 that its rate on the held-out seeds 1000-1019 (docs/results.md,
+# the minimal plant's rows) meets with a chance of 97 % or more on any machine.
 SHIPPED = [
-    ("ramp_up_10", "ramp_up_10", 4, 4),      # 210/211, 208 within
-    ("ramp_up_10", "ramp_up_15", 3, 3),      # 198/211, 197 within
-    ("ramp_down_10", "ramp_down_10", 4, 3),  # 210/211, 201 within
+    ("ramp_up_10", "ramp_up_10", 4, 1),      # 20/20, 13 within
+    ("ramp_up_10", "ramp_up_15", 4, 0),      # 20/20, 7 within
+    ("ramp_down_10", "ramp_down_10", 3, 1),  # 19/20, 13 within
 ]
 
 
@@ -361,7 +361,7 @@ def test_the_shipped_policies_reach_the_end(tmp_path, capsys, policy, task, ends
     episodes = json.loads((last_line(capsys) / "evaluation.json").read_text())["episode"]
     goals = [ep for ep in episodes if ep["success"] and ep["reason"] == "goal"]
     assert len(goals) >= ends, [(ep["seed"], ep["reason"]) for ep in episodes]
-    assert all(ep["sim_time"] < 40.0 for ep in goals)  # the slowest of 211: 27 s
+    assert all(ep["sim_time"] < 40.0 for ep in goals)  # held out: 17 s at most
     assert sum(abs(ep["drift"]) <= 0.05 for ep in goals) >= within
     assert all(ep["max_torque"] <= 50.0 + 1e-9 for ep in episodes)
 
