@@ -262,12 +262,15 @@ class IncrementalSolver:
         try:
             ok = self.solver.SolveSteps(self.mbs, self.settings)
         except Exception as exc:  # Exudyn raises RuntimeError on some failures
-            if stop_requested():
-                raise KeyboardInterrupt from exc
-            return f"Exudyn raised: {exc}"
-        if stop_requested() and not (ok and math.isclose(
-                self.solver.it.currentTime, end_time, rel_tol=0.0, abs_tol=1e-9)):
+            error: str | None = f"Exudyn raised: {exc}"
+        else:
+            error = self._shortfall(ok, end_time)
+        if error is not None and stop_requested():
             raise KeyboardInterrupt
+        return error
+
+    def _shortfall(self, ok: bool, end_time: float) -> str | None:
+        """What kept a finished ``SolveSteps`` call from reaching ``end_time``, or None."""
         if not ok:
             msg = self.solver.GetErrorString().strip()
             return msg.splitlines()[0] if msg else "Newton iteration did not converge"
